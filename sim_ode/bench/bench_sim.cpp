@@ -1,5 +1,6 @@
 // bench_sim — steps per second and real-time factor of the emulator: the arm with the eraser pressing the
-// compliant pad (scenes/compliant_surface.toml, ~10 N), (1) physics alone, (2) in lockstep over the CAN
+// compliant pad (scenes/compliant_surface.toml, ~10 N), (1) physics alone (default F/T model, then the
+// fixed-joint reference for comparison), (2) in lockstep over the CAN
 // transport (udp bus) against a firmware stand-in answering every SYNC. Prints p50/p99/p99.9/max per period.
 // Target (issue 5): >= 50x real time for physics alone at 1 kHz control.
 #include <time.h>
@@ -48,29 +49,35 @@ int main(int argc, char** argv) {
     return 1;
   }
   sc.duration_s = 1e9;
-  {
+  // Physics alone with the default F/T model, then with the fixed-joint reference (model.hpp FtModel).
+  for (const tao::sim::FtModel model : {tao::sim::FtModel::kNewtonEuler, tao::sim::FtModel::kJointFeedback}) {
+    const bool ne = model == tao::sim::FtModel::kNewtonEuler;
+    tao::sim::SceneSpec scm = sc;
+    scm.robot.ft_model = model;
     tao::sim::Sim sim;
-    if (!sim.init(sc, 1, &err)) {
+    if (!sim.init(scm, 1, &err)) {
       std::fprintf(stderr, "%s\n", err.c_str());
       return 1;
     }
     tao::sim::Command c;
     c.mode = tao::sim::ServoMode::kPosition;
     c.q_cmd = sc.robot.q0;
+    const int n = ne ? periods : periods / 2;
     std::vector<int64_t> ns;
-    ns.reserve(static_cast<size_t>(periods));
+    ns.reserve(static_cast<size_t>(n));
     const int64_t cpu0 = thread_cpu_ns();
-    for (int k = 0; k < periods; ++k) {
+    for (int k = 0; k < n; ++k) {
       const int64_t t = monotonic_ns();
       sim.step(&c, false);
       ns.push_back(monotonic_ns() - t);
     }
     const double cpu_s = static_cast<double>(thread_cpu_ns() - cpu0) * 1e-9;
-    std::printf("workload: eraser on the compliant pad, F_z(sensor) = %.2f N, pad contact %s, %d substep(s)\n",
-                sim.wrench_true()[2], sim.objects()[0].in_contact ? "yes" : "NO", sc.substeps);
-    report("physics alone (1 kHz control)", ns, periods * sc.dt_control);
-    std::printf("%-34s CPU time %.1f us/period: real-time factor %.1fx on an idle core (target >= 50x)\n", "",
-                cpu_s / periods * 1e6, periods * sc.dt_control / cpu_s);
+    std::printf("workload: eraser on the compliant pad, F_z(sensor) = %.2f N, pad contact %s, %d substep(s), F/T %s\n",
+                sim.wrench_true()[2], sim.objects()[0].in_contact ? "yes" : "NO", sc.substeps,
+                ne ? "Newton-Euler (default)" : "fixed-joint feedback (reference, 6 more LCP rows)");
+    report(ne ? "physics alone (1 kHz control)" : "physics alone, F/T joint feedback", ns, n * sc.dt_control);
+    std::printf("%-34s CPU time %.1f us/period: real-time factor %.1fx on an idle core%s\n", "",
+                cpu_s / n * 1e6, n * sc.dt_control / cpu_s, ne ? " (target >= 50x)" : "");
   }
   {
     const int n = std::min(periods, 5000);

@@ -262,11 +262,14 @@ bool Model::build(dWorldID world, dSpaceID space, const Tree& tree, const ModelO
   bodies_.assign(1, Body{});
   bodies_[0].root_link = tree_.root;
   link_body_.assign(nl, 0);
-  for (size_t li = 0; li < nl; ++li) {
+  std::vector<char> beyond_ft(nl, 0);  // the tool side: the F/T joint's child and everything below it
+  const bool ft_body = ft >= 0 && opt.ft_model == FtModel::kJointFeedback;
+  for (size_t li = 0; li < nl; ++li) {  // links come parent first (Tree::load, graft)
     const int pj = tree_.links[li].parent_joint;
     if (pj < 0) continue;
     const auto& j = tree_.joints[static_cast<size_t>(pj)];
-    if (act_of_joint[static_cast<size_t>(pj)] >= 0 || pj == ft) {
+    beyond_ft[li] = pj == ft || beyond_ft[static_cast<size_t>(j.parent)];
+    if (act_of_joint[static_cast<size_t>(pj)] >= 0 || (pj == ft && ft_body)) {
       Body b;
       b.root_link = static_cast<int>(li);
       link_body_[li] = static_cast<int>(bodies_.size());
@@ -310,6 +313,7 @@ bool Model::build(dWorldID world, dSpaceID space, const Tree& tree, const ModelO
   }
   // Collision primitives: on their body, or static in the world for the torso.
   geoms_.clear();
+  geom_is_tool_.clear();
   for (size_t li = 0; li < nl; ++li) {
     for (const auto& s : tree_.links[li].shapes) {
       dGeomID g = nullptr;
@@ -332,6 +336,7 @@ bool Model::build(dWorldID world, dSpaceID space, const Tree& tree, const ModelO
         dGeomSetRotation(g, R);
       }
       geoms_.push_back(g);
+      geom_is_tool_.push_back(beyond_ft[li]);
     }
   }
   // Joints, at the q = 0 build pose (ODE takes it as the zero of each joint).
@@ -366,24 +371,35 @@ bool Model::build(dWorldID world, dSpaceID space, const Tree& tree, const ModelO
     dJointSetFeedback(a.joint, &a.feedback);
   }
   ft_joint_ = nullptr;
+  ft_link_ = -1;
   if (ft >= 0) {
     const auto& j = tree_.joints[static_cast<size_t>(ft)];
-    ft_link_ = opt.ft_frame_link.empty() ? j.child : tree_.link_index(opt.ft_frame_link);
-    if (ft_link_ < 0) return fail(err, "F/T frame link '" + opt.ft_frame_link + "' not in the URDF");
+    const int ft_link = opt.ft_frame_link.empty() ? j.child : tree_.link_index(opt.ft_frame_link);
+    if (ft_link < 0) return fail(err, "F/T frame link '" + opt.ft_frame_link + "' not in the URDF");
     ft_parent_body_ = link_body_[static_cast<size_t>(j.parent)];
     ft_child_body_ = link_body_[static_cast<size_t>(j.child)];
     if (ft_parent_body_ == 0 || ft_child_body_ == 0)
       return fail(err, "F/T joint '" + opt.ft_joint + "' must connect two moving bodies");
-    ft_joint_ = dJointCreateFixed(world, nullptr);
-    dJointAttach(ft_joint_, bodies_[static_cast<size_t>(ft_parent_body_)].body, bodies_[static_cast<size_t>(ft_child_body_)].body);
-    dJointSetFixed(ft_joint_);
-    dJointSetFeedback(ft_joint_, &ft_feedback_);
-    // What the sensor carries: every link of the tool-side body, in the sensor frame.
-    std::vector<std::pair<Pose, Inertial>> parts;
+    ft_link_ = ft_link;
+    if (ft_body) {
+      ft_joint_ = dJointCreateFixed(world, nullptr);
+      dJointAttach(ft_joint_, bodies_[static_cast<size_t>(ft_parent_body_)].body, bodies_[static_cast<size_t>(ft_child_body_)].body);
+      dJointSetFixed(ft_joint_);
+      dJointSetFeedback(ft_joint_, &ft_feedback_);
+    }
+    // What the sensor carries: every link of the tool side, in the sensor frame and in its body's frame.
+    std::vector<std::pair<Pose, Inertial>> in_sensor, in_body;
     const Pose T_w_s = T_world_link0_[static_cast<size_t>(ft_link_)];
     for (size_t li = 0; li < nl; ++li)
-      if (link_body_[li] == ft_child_body_) parts.emplace_back(T_w_s.inverse() * T_world_link0_[li], tree_.links[li].inertial);
-    tool_inertial_sensor_ = combine_inertials(parts);
+      if (beyond_ft[li]) {
+        in_sensor.emplace_back(T_w_s.inverse() * T_world_link0_[li], tree_.links[li].inertial);
+        in_body.emplace_back(T_body_link_[li], tree_.links[li].inertial);
+      }
+    tool_inertial_sensor_ = combine_inertials(in_sensor);
+    tool_inertial_body_ = combine_inertials(in_body);
+    dVector3 g;
+    dWorldGetGravity(world, g);
+    gravity_w_ = Eigen::Vector3d(g[0], g[1], g[2]);
   }
   return true;
 }
@@ -412,6 +428,14 @@ void Model::capture_joint_frames() {
     a.axis = Eigen::Vector3d(ax[0], ax[1], ax[2]);
     a.anchor = Eigen::Vector3d(an[0], an[1], an[2]);
     a.p_child = Eigen::Vector3d(p[0], p[1], p[2]);
+  }
+  if (has_ft() && !ft_joint_) {
+    const dBodyID b = bodies_[static_cast<size_t>(ft_parent_body_)].body;
+    const dReal* v = dBodyGetLinearVel(b);
+    const dReal* w = dBodyGetAngularVel(b);
+    ft_body_pose0_ = pose_from_body(b);
+    ft_body_v0_ = Eigen::Vector3d(v[0], v[1], v[2]);
+    ft_body_w0_ = Eigen::Vector3d(w[0], w[1], w[2]);
   }
 }
 
@@ -447,19 +471,52 @@ Pose Model::link_pose(int link) const {
   return pose_from_body(b.body) * T_body_link_[static_cast<size_t>(link)];
 }
 
-void Model::ft_wrench(double w[6]) const {
-  // Body 1 of the F/T joint is link 7's body: f1/t1 are what the tool side applies to it, t1 about its CoM.
-  const Eigen::Vector3d f(ft_feedback_.f1[0], ft_feedback_.f1[1], ft_feedback_.f1[2]);
-  const Eigen::Vector3d t(ft_feedback_.t1[0], ft_feedback_.t1[1], ft_feedback_.t1[2]);
-  const Pose T_w_s = link_pose(ft_link_);
-  const Eigen::Vector3d p_b = pose_from_body(bodies_[static_cast<size_t>(ft_parent_body_)].body).translation();
-  const Eigen::Vector3d tau_s_w = t + (p_b - T_w_s.translation()).cross(f);
+void Model::ft_wrench(const Eigen::Vector3d& f_contact_w, const Eigen::Vector3d& m_contact_w, double h_s,
+                      double w[6]) const {
+  Eigen::Vector3d f, tau_s_w;  // on link 7 from the tool side [N], its moment about the sensor origin [Nm]
+  Pose T_w_s;
+  if (ft_joint_) {
+    // Body 1 of the F/T joint is link 7's body: f1/t1 are what the tool side applies to it, t1 about its CoM.
+    f = Eigen::Vector3d(ft_feedback_.f1[0], ft_feedback_.f1[1], ft_feedback_.f1[2]);
+    const Eigen::Vector3d t(ft_feedback_.t1[0], ft_feedback_.t1[1], ft_feedback_.t1[2]);
+    T_w_s = link_pose(ft_link_);
+    const Eigen::Vector3d p_b = pose_from_body(bodies_[static_cast<size_t>(ft_parent_body_)].body).translation();
+    tau_s_w = t + (p_b - T_w_s.translation()).cross(f);
+  } else {
+    // The step's accelerations of link 7's body (ODE's own velocity update, so exactly the ones its forces
+    // produced), carried to the tool's CoM c by rigid-body kinematics at the step's starting pose.
+    const dBodyID b = bodies_[static_cast<size_t>(ft_parent_body_)].body;
+    const dReal* v1 = dBodyGetLinearVel(b);
+    const dReal* w1 = dBodyGetAngularVel(b);
+    const Eigen::Vector3d a_b = (Eigen::Vector3d(v1[0], v1[1], v1[2]) - ft_body_v0_) / h_s;
+    const Eigen::Vector3d alpha = (Eigen::Vector3d(w1[0], w1[1], w1[2]) - ft_body_w0_) / h_s;
+    const Eigen::Vector3d& om = ft_body_w0_;
+    const Eigen::Matrix3d& R = ft_body_pose0_.linear();
+    const Inertial& tool = tool_inertial_body_;
+    const Eigen::Vector3d r = R * tool.com;  // body CoM -> tool CoM, world
+    const Eigen::Vector3d c = ft_body_pose0_.translation() + r;
+    const Eigen::Vector3d a_c = a_b + alpha.cross(r) + om.cross(om.cross(r));
+    const Eigen::Matrix3d I_c = R * tool.inertia * R.transpose();
+    // Newton-Euler of the tool side: m a_c = m g + F_contact + F_link7, I_c alpha + w x I_c w = moments
+    // about c of the contacts and of link 7. The sensor reads what the tool applies to link 7: -F_link7.
+    const Eigen::Vector3d f_link7 = tool.mass * (a_c - gravity_w_) - f_contact_w;
+    const Eigen::Vector3d m_link7_c = I_c * alpha + om.cross(I_c * om) - (m_contact_w - c.cross(f_contact_w));
+    T_w_s = ft_body_pose0_ * T_body_link_[static_cast<size_t>(ft_link_)];
+    f = -f_link7;
+    tau_s_w = -(m_link7_c + (c - T_w_s.translation()).cross(f_link7));
+  }
   const Eigen::Vector3d f_s = T_w_s.linear().transpose() * f;
   const Eigen::Vector3d tau_s = T_w_s.linear().transpose() * tau_s_w;
   for (int i = 0; i < 3; ++i) {
     w[i] = f_s[i];
     w[3 + i] = tau_s[i];
   }
+}
+
+bool Model::is_tool_geom(dGeomID g) const {
+  for (size_t i = 0; i < geoms_.size(); ++i)
+    if (geoms_[i] == g) return geom_is_tool_[i] != 0;
+  return false;
 }
 
 bool Model::is_robot_geom(dGeomID g) const { return std::find(geoms_.begin(), geoms_.end(), g) != geoms_.end(); }

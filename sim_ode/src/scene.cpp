@@ -146,8 +146,8 @@ bool load_scene(const std::string& path, SceneSpec* out, std::string* err) {
   sc.has_robot = root.contains("robot");
   if (const toml::table* t = r.table(root, path, "robot")) {
     RobotSpec& rb = sc.robot;
-    r.keys(*t, "robot", {"urdf", "arm", "tool", "actuated", "flange_link", "ft_joint", "ft_frame_link", "locked", "q0",
-                         "material", "base_xyz", "base_rpy"});
+    r.keys(*t, "robot", {"urdf", "arm", "tool", "actuated", "flange_link", "ft_joint", "ft_frame_link", "ft_model", "locked",
+                         "q0", "material", "base_xyz", "base_rpy"});
     r.str(*t, "robot", "urdf", &rb.urdf);
     rb.urdf = resolve(base, rb.urdf);
     r.str(*t, "robot", "arm", &rb.arm);
@@ -160,6 +160,10 @@ bool load_scene(const std::string& path, SceneSpec* out, std::string* err) {
     r.str(*t, "robot", "flange_link", &rb.flange_link);
     r.str(*t, "robot", "ft_joint", &rb.ft_joint);
     r.str(*t, "robot", "ft_frame_link", &rb.ft_frame_link);
+    std::string ft_model = "newton_euler";
+    r.str(*t, "robot", "ft_model", &ft_model);
+    if (ft_model == "joint_feedback") rb.ft_model = FtModel::kJointFeedback;
+    else if (ft_model != "newton_euler") r.error("robot.ft_model", "must be \"newton_euler\" or \"joint_feedback\"");
     r.str(*t, "robot", "material", &rb.material);
     if (const toml::node* n = t->get("actuated")) {
       const toml::array* a = n->as_array();

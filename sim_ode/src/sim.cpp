@@ -118,6 +118,7 @@ bool Sim::init(const SceneSpec& scene, uint64_t seed, std::string* err) {
     mo.locked = rb.locked;
     mo.ft_joint = rb.ft_joint;
     mo.ft_frame_link = rb.ft_frame_link;
+    mo.ft_model = rb.ft_model;
     if (tree.joint_index(mo.ft_joint) < 0) mo.ft_joint.clear();  // a URDF without a sensor: no F/T
     mo.T_world_base = rb.T_world_base;
     mo.robot_category = kCatRobot;
@@ -572,6 +573,21 @@ void Sim::substep(double h) {
   update_anchors();
 }
 
+void Sim::tool_contact_wrench(Eigen::Vector3d* f_w, Eigen::Vector3d* m_w) const {
+  // The last substep's contacts on the tool's geoms: each one's force acts along its rows through the
+  // contact point (see create_contact_joints), f1 on the body of geom 1.
+  f_w->setZero();
+  m_w->setZero();
+  for (size_t i = 0; i < recs_.size(); ++i) {
+    const dContactGeom& g = recs_[i].ct.geom;
+    const double side = model_.is_tool_geom(g.g1) ? 1.0 : model_.is_tool_geom(g.g2) ? -1.0 : 0.0;
+    if (side == 0.0) continue;
+    const Eigen::Vector3d f = side * contact_force(i);
+    *f_w += f;
+    *m_w += Eigen::Vector3d(g.pos[0], g.pos[1], g.pos[2]).cross(f);
+  }
+}
+
 void Sim::gather_contacts() {
   for (auto& s : obj_state_) {
     s.force.setZero();
@@ -709,7 +725,9 @@ void Sim::step(const Command* cmd, bool estop_active) {
   }
   if (has_robot_ && model_.has_ft()) {
     double w[6];
-    model_.ft_wrench(w);
+    Eigen::Vector3d f_c, m_c;
+    tool_contact_wrench(&f_c, &m_c);
+    model_.ft_wrench(f_c, m_c, h_, w);
     for (size_t i = 0; i < 6; ++i) wrench_true_[i] = w[i];
     ft_saturated_ = ft_.sample(wrench_true_, scene_.dt_control, rng_, &wrench_meas_);
   }

@@ -82,10 +82,13 @@ TEST(Physics, TheArmHeldByItsServosUnderGravityStaysWithinATenthOfAMilliradian) 
   EXPECT_LT(std::fabs(s.tau(1)), s.model().joint_def(1).effort);
 }
 
-TEST(Physics, ForFiftyRandomStaticPosesTheSensorReadsTheToolWeightInTheSensorFrame) {
+class PhysicsFt : public ::testing::TestWithParam<FtModel> {};
+
+TEST_P(PhysicsFt, ForFiftyRandomStaticPosesTheSensorReadsTheToolWeightInTheSensorFrame) {
   SceneSpec sc = load("table.toml");
   sc.objects.clear();  // free space: nothing touches the tool
   sc.ft = FtSensorParams{};  // noise off
+  sc.robot.ft_model = GetParam();
   Rng pick(42);
   double worst_f = 0, worst_t = 0;
   for (int trial = 0; trial < 50; ++trial) {
@@ -126,8 +129,14 @@ TEST(Physics, ForFiftyRandomStaticPosesTheSensorReadsTheToolWeightInTheSensorFra
   // are an order of magnitude above both and 1/1000 of the 2.55 N weight.
   EXPECT_LT(worst_f, 2e-3);
   EXPECT_LT(worst_t, 2e-4);
-  std::printf("F/T weight wrench: worst force error %.3g N, torque error %.3g N m\n", worst_f, worst_t);
+  std::printf("F/T weight wrench (%s): worst force error %.3g N, torque error %.3g N m\n",
+              GetParam() == FtModel::kNewtonEuler ? "Newton-Euler" : "joint feedback", worst_f, worst_t);
 }
+
+INSTANTIATE_TEST_SUITE_P(BothModels, PhysicsFt, ::testing::Values(FtModel::kNewtonEuler, FtModel::kJointFeedback),
+                         [](const auto& info) {
+                           return std::string(info.param == FtModel::kNewtonEuler ? "NewtonEuler" : "JointFeedback");
+                         });
 
 // Rest a free probe of mass m on a compliant pad: it sinks F/k with F = m g.
 double sink_depth(const ObjectSpec& probe, double* k_expected) {

@@ -6,7 +6,8 @@
 //
 // Which URDF joints become ODE joints:
 //   - actuated joints (the command order of the bus)      -> dJointHinge / dJointSlider between parent and child;
-//   - the F/T joint (a fixed joint: link 7 -> sensor/tool) -> dJointFixed with dJointSetFeedback (the sensor);
+//   - the F/T joint (a fixed joint: link 7 -> sensor/tool) -> by FtModel: merged, the sensor reading from the
+//     Newton-Euler equations of the tool side (default), or a dJointFixed whose ODE feedback is the reading;
 //   - every other joint (fixed, or movable but locked)     -> merged: the child's links join the parent's body.
 // Links merged into the root form the static torso: no body, only static collision geoms.
 // ODE's joint zero is the pose at attach time, so bodies are built at q = 0 (locked joints at their value)
@@ -72,10 +73,22 @@ struct Tree {
   bool graft(const Tree& tool, const std::string& prefix, std::string* err);
 };
 
+// How the wrist F/T reading is formed. Both give the wrench the tool side transmits to link 7; the test
+// sim_ode/tests/ft_model_test.cpp holds them to each other in contact.
+//   kNewtonEuler:   the tool is rigidly part of link 7's ODE body; after each step the reading is what the
+//                   tool side's own Newton-Euler equations leave for the sensor to carry: its mass times its
+//                   acceleration (the body's, moved to the tool's CoM) minus gravity and the contact forces on
+//                   the tool's geoms. No constraint rows: the LCP is 6 rows smaller (45 instead of 51 for the
+//                   arm pressing a surface), and its dense factorization ~30 % cheaper.
+//   kJointFeedback: a separate tool body held by an ODE fixed joint; the reading is that joint's feedback
+//                   (its constraint force). The reference the Newton-Euler reading is tested against.
+enum class FtModel { kNewtonEuler, kJointFeedback };
+
 struct ModelOptions {
   std::vector<std::string> actuated;          // joint names, in bus order
   std::map<std::string, double> locked;       // other movable joints: value [rad|m] (default 0)
-  std::string ft_joint;       // fixed joint whose ODE feedback is the wrist F/T sensor ("" = none)
+  std::string ft_joint;       // fixed joint that is the wrist F/T sensor ("" = none)
+  FtModel ft_model = FtModel::kNewtonEuler;
   std::string ft_frame_link;  // link whose frame is the measurement frame ("" = the F/T joint's child)
   Pose T_world_base = Pose::Identity();
   unsigned long robot_category = 1;            // ODE collide bits of the robot's geoms
@@ -110,7 +123,8 @@ class Model {
   double tau(int i) const;
   // Before each dWorldStep: remember every joint's axis, anchor and child CoM, the configuration ODE forms its
   // constraint Jacobian in, so tau() projects the feedback on the axis it was computed for (the axis a fast
-  // joint has after the step leaks the hinge's normal reaction torques into the reading).
+  // joint has after the step leaks the hinge's normal reaction torques into the reading); and the F/T body's
+  // pose and velocities, from which ft_wrench() takes the step's accelerations.
   void capture_joint_frames();
 
   // Teleport every body to the forward kinematics of q (locked joints at their values), velocities zero.
@@ -120,11 +134,17 @@ class Model {
   // Forward kinematics from joint values alone (same tree, no ODE): T_world_link for every link.
   std::vector<Pose> fk(const std::vector<double>& q) const;
 
-  bool has_ft() const { return ft_joint_ != nullptr; }
+  bool has_ft() const { return ft_link_ >= 0; }
+  FtModel ft_model() const { return opt_.ft_model; }
   int ft_sensor_link() const { return ft_link_; }
-  // Wrench the tool side applies to link 7 through the F/T joint, last step: moments about the sensor
-  // origin; (f [N], tau [Nm]) in the sensor frame.
-  void ft_wrench(double wrench_sensor[6]) const;
+  // Is g a collision geom of the tool side (beyond the F/T joint)? Contacts on those load the sensor.
+  bool is_tool_geom(dGeomID g) const;
+  // Wrench the tool side applies to link 7 through the F/T joint over the last step of length h_s [s]:
+  // moments about the sensor origin; (f [N], tau [Nm]) in the sensor frame. kNewtonEuler needs the step's
+  // contact forces on the tool's geoms: their sum f_contact_w [N] and moment about the world origin
+  // m_contact_w [Nm], world frame (kJointFeedback ignores them: the joint's feedback already holds them).
+  void ft_wrench(const Eigen::Vector3d& f_contact_w, const Eigen::Vector3d& m_contact_w, double h_s,
+                 double wrench_sensor[6]) const;
   // Inertial of everything beyond the F/T joint, CoM and inertia in the sensor frame.
   Inertial tool_inertial() const { return tool_inertial_sensor_; }
   bool is_robot_geom(dGeomID g) const;
@@ -147,10 +167,15 @@ class Model {
   std::vector<Pose> T_world_link0_;   // build pose (q = 0)
   std::vector<ActJoint> act_;
   std::vector<dGeomID> geoms_;
-  dJointID ft_joint_ = nullptr;
+  std::vector<char> geom_is_tool_;    // per geoms_ entry
+  dJointID ft_joint_ = nullptr;       // kJointFeedback only
   dJointFeedback ft_feedback_{};
-  int ft_link_ = -1, ft_parent_body_ = -1, ft_child_body_ = -1;
+  int ft_link_ = -1, ft_parent_body_ = -1, ft_child_body_ = -1;  // kNewtonEuler: parent == child body
   Inertial tool_inertial_sensor_;
+  Inertial tool_inertial_body_;       // kNewtonEuler: the tool side in its ODE body's frame
+  Eigen::Vector3d gravity_w_ = Eigen::Vector3d::Zero();
+  Pose ft_body_pose0_ = Pose::Identity();  // kNewtonEuler: the F/T body before the last step
+  Eigen::Vector3d ft_body_v0_ = Eigen::Vector3d::Zero(), ft_body_w0_ = Eigen::Vector3d::Zero();
 };
 
 // Pose helpers shared with the scene code.

@@ -21,6 +21,7 @@ struct RobotSpec {
   std::string flange_link;     // default arm_<arm>_link7
   std::string ft_joint;        // default <arm>_tool_mount_joint
   std::string ft_frame_link;   // default <arm>_ft_sensor_link
+  FtModel ft_model = FtModel::kNewtonEuler;  // "newton_euler" | "joint_feedback" (model.hpp)
   std::map<std::string, double> locked;  // movable joints held at a value [rad|m]
   std::vector<double> q0;      // initial joint positions [rad], one per actuated joint (default 0)
   std::string material = "steel";        // material of every robot geom

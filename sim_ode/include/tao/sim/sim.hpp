@@ -147,6 +147,8 @@ class Sim {
   void save_bodies();
   void restore_bodies();
   void create_contact_joints();  // recs_ -> contact joints, or their rows unbounded (contacts_free_)
+  // The last substep's contact force on the tool's geoms [N] and its moment about the world origin [Nm].
+  void tool_contact_wrench(Eigen::Vector3d* f_w, Eigen::Vector3d* m_w) const;
   bool check_contacts();         // after a step: did a free contact row leave its bounds (pull, slip)?
   Eigen::Vector3d contact_force(size_t rec) const;  // on side a [N], world, last step
   void gather_contacts();
