@@ -45,6 +45,8 @@ static void usage(FILE *f) {
           "                        every output, to an LCM event log (lcm-logplayer, lcm-spy, tools/replay.py)\n"
           "  --cycles N            stop after N cycles (default: run until SIGINT/SIGTERM)\n"
           "  --telemetry-decimation N  telemetry every N-th cycle (default 1 = 1 kHz; 0 = off)\n"
+          "  --telemetry-batch N   telemetry samples per TAO_TELEMETRY_<ARM> message, 1..64 (default 10:\n"
+          "                        every sample, in a tenth of the datagrams)\n"
           "  --no-sync-policy      lockstep without waiting for chunks (they enter when they arrive)\n"
           "  --policy-latency-ms N lockstep sync: simulated inference latency (default 50)\n"
           "  --chunk-wait-ms N     lockstep sync: stop waiting for a silent policy after N ms (default 500)\n"
@@ -80,13 +82,14 @@ static char *read_file(const char *path) {
 int main(int argc, char **argv) {
   fw_options_t o;
   fw_options_default(&o);
-  enum { O_ARMS = 256, O_CAN, O_CANL, O_LCM, O_LOG, O_CYC, O_TDEC, O_NOSYNC, O_LAT, O_WAIT, O_SYNCTO, O_PRIO,
+  enum { O_ARMS = 256, O_CAN, O_CANL, O_LCM, O_LOG, O_CYC, O_TDEC, O_TBATCH, O_NOSYNC, O_LAT, O_WAIT, O_SYNCTO, O_PRIO,
          O_NOREZ, O_RT, O_LS, O_QUIET, O_CONFIG, O_FBTO };
   static const struct option longopts[] = {
       {"config", required_argument, 0, O_CONFIG}, {"arms", required_argument, 0, O_ARMS},
       {"can", required_argument, 0, O_CAN}, {"can-left", required_argument, 0, O_CANL},
       {"lcm", required_argument, 0, O_LCM}, {"log", required_argument, 0, O_LOG},
       {"cycles", required_argument, 0, O_CYC}, {"telemetry-decimation", required_argument, 0, O_TDEC},
+      {"telemetry-batch", required_argument, 0, O_TBATCH},
       {"no-sync-policy", no_argument, 0, O_NOSYNC}, {"policy-latency-ms", required_argument, 0, O_LAT},
       {"chunk-wait-ms", required_argument, 0, O_WAIT}, {"sync-timeout-ms", required_argument, 0, O_SYNCTO},
       {"rt-priority", required_argument, 0, O_PRIO}, {"feedback-timeout-ms", required_argument, 0, O_FBTO}, {"no-rezero", no_argument, 0, O_NOREZ},
@@ -109,6 +112,7 @@ int main(int argc, char **argv) {
       case O_LOG: o.log_path = optarg; break;
       case O_CYC: o.max_cycles = atoll(optarg); break;
       case O_TDEC: o.telemetry_decimation = atoi(optarg); break;
+      case O_TBATCH: o.telemetry_batch = atoi(optarg); break;
       case O_NOSYNC: o.sync_policy = 0; break;
       case O_LAT: o.policy_latency_cycles = atoi(optarg); break;
       case O_WAIT: o.chunk_wait_us = atoll(optarg) * 1000; break;
@@ -125,6 +129,10 @@ int main(int argc, char **argv) {
   }
   if (!o.config_path) {
     fprintf(stderr, "tao_firmware: --config FILE is required (e.g. --config config/default.toml); see --help\n");
+    return 1;
+  }
+  if (o.telemetry_batch < 1 || o.telemetry_batch > IO_TELEMETRY_BATCH_MAX) {
+    fprintf(stderr, "tao_firmware: --telemetry-batch %d: 1..%d\n", o.telemetry_batch, IO_TELEMETRY_BATCH_MAX);
     return 1;
   }
   if (o.telemetry_decimation < 0 || o.policy_latency_cycles < 0 || o.max_cycles < 0) {

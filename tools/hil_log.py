@@ -1,6 +1,7 @@
 """Reading a firmware log (tao_firmware --log, an LCM event log) into numpy arrays, and the episode metrics.
 
-Used by the runner's summary, the plots and the HIL tests. Channels: TAO_TELEMETRY_<ARM> (1 kHz), TAO_STATE_<ARM>,
+Used by the runner's summary, the plots and the HIL tests. Channels: TAO_TELEMETRY_<ARM> (1 kHz samples in
+telemetry_batch_t messages), TAO_STATE_<ARM>,
 TAO_EVENT, TAO_IO_STATS, TAO_REC_* (record, see lcmtypes/tao_rec_*.lcm).
 """
 from __future__ import annotations
@@ -21,7 +22,7 @@ for p in (ROOT, os.path.join(BUILD, "lcmtypes", "python")):
 
 import lcm  # noqa: E402
 from tao import (event_t, io_stats_t, rec_chunk_t, rec_input_t, rec_output_t,  # noqa: E402
-                 state_t, telemetry_t)
+                 state_t, telemetry_batch_t, telemetry_t)
 
 ARMS = {0: "RIGHT", 1: "LEFT"}
 MODES = {0: "INIT", 1: "HOLD", 2: "RUN", 3: "FAULT"}
@@ -61,7 +62,7 @@ def read(path: str) -> FirmwareLog:
     for ev in lcm.EventLog(path, "r"):
         ch = ev.channel
         if ch.startswith("TAO_TELEMETRY_"):
-            tel[ch[len("TAO_TELEMETRY_"):]].append(telemetry_t.decode(ev.data))
+            tel[ch[len("TAO_TELEMETRY_"):]].extend(telemetry_batch_t.decode(ev.data).samples)
         elif ch.startswith("TAO_STATE_"):
             states[ch[len("TAO_STATE_"):]].append(state_t.decode(ev.data))
         elif ch == "TAO_EVENT":
@@ -96,6 +97,24 @@ def record_digest(path: str) -> tuple[str, int]:
     return h.hexdigest(), n
 
 
+def _field_difference(ma, mb, prefix=""):
+    """(field path, a, b) of the first field two decoded LCM messages differ in, nested structs included."""
+    for f in ma.__slots__:
+        va, vb = getattr(ma, f), getattr(mb, f)
+        if hasattr(va, "__slots__"):
+            d = _field_difference(va, vb, f"{prefix}{f}.")
+        elif isinstance(va, list) and va and hasattr(va[0], "__slots__"):
+            if len(va) != len(vb):
+                return f"{prefix}{f}", len(va), len(vb)
+            d = next((r for k, (x, y) in enumerate(zip(va, vb))
+                      if (r := _field_difference(x, y, f"{prefix}{f}[{k}]."))), None)
+        else:
+            d = (f"{prefix}{f}", va, vb) if va != vb else None
+        if d:
+            return d
+    return None
+
+
 def first_difference(path_a: str, path_b: str, channels=("TAO_REC_INPUT", "TAO_REC_CHUNK", "TAO_REC_OUTPUT",
                                                           "TAO_TELEMETRY_RIGHT", "TAO_TELEMETRY_LEFT")):
     """None when both logs carry the same messages on `channels`; else (index, channel, field, a, b)."""
@@ -103,17 +122,14 @@ def first_difference(path_a: str, path_b: str, channels=("TAO_REC_INPUT", "TAO_R
         return [(e.channel, e.data) for e in lcm.EventLog(p, "r") if e.channel in channels]
     ea, eb = entries(path_a), entries(path_b)
     decoders = {"TAO_REC_INPUT": rec_input_t, "TAO_REC_CHUNK": rec_chunk_t, "TAO_REC_OUTPUT": rec_output_t,
-                "TAO_TELEMETRY_RIGHT": telemetry_t, "TAO_TELEMETRY_LEFT": telemetry_t}
+                "TAO_TELEMETRY_RIGHT": telemetry_batch_t, "TAO_TELEMETRY_LEFT": telemetry_batch_t}
     for i, (a, b) in enumerate(zip(ea, eb)):
         if a == b:
             continue
         if a[0] != b[0]:
             return i, f"{a[0]} vs {b[0]}", "channel", None, None
-        ma, mb = decoders[a[0]].decode(a[1]), decoders[a[0]].decode(b[1])
-        for f in ma.__slots__:
-            if getattr(ma, f) != getattr(mb, f):
-                return i, a[0], f, getattr(ma, f), getattr(mb, f)
-        return i, a[0], "?", None, None
+        d = _field_difference(decoders[a[0]].decode(a[1]), decoders[a[0]].decode(b[1]))
+        return (i, a[0]) + (d if d else ("?", None, None))
     if len(ea) != len(eb):
         return min(len(ea), len(eb)), "length", "entries", len(ea), len(eb)
     return None

@@ -88,6 +88,7 @@ int tao_can_open(tao_can_bus_t *bus, const char *spec, const tao_can_opts_t *opt
   }
   snprintf(bus->name, sizeof(bus->name), "%s", name);
   bus->recv_own = opts ? (opts->recv_own != 0) : 0;
+  if (bus->kind == TAO_CAN_KIND_UDP && !bus->recv_own) (void)tao_can_udp_drop_own_in_kernel(bus);
   if (bus->kind == TAO_CAN_KIND_SOCKETCAN && bus->recv_own) {
     const int on = 1;
     if (setsockopt(bus->fd, SOL_CAN_RAW, CAN_RAW_RECV_OWN_MSGS, &on, sizeof(on)) != 0) {

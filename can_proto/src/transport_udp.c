@@ -4,6 +4,7 @@
 #define _GNU_SOURCE
 #include <arpa/inet.h>
 #include <errno.h>
+#include <linux/filter.h>
 #include <netinet/in.h>
 #include <stdio.h>
 #include <string.h>
@@ -89,12 +90,30 @@ int tao_can_udp_open(tao_can_bus_t *bus, const char *name, const char *group_por
   return TAO_CAN_OK;
 }
 
+int tao_can_udp_drop_own_in_kernel(tao_can_bus_t *bus) {
+  /* Classic BPF on the receive socket: a UDP socket's filter sees the datagram from its UDP header (the IP
+   * header at SKF_NET_OFF). Our own frames (127.0.0.1, our send socket's port) are dropped before they are
+   * queued: a node that just sent does not wake up or spend a recvfrom on its own frame. */
+  struct sock_filter code[] = {
+      BPF_STMT(BPF_LD | BPF_W | BPF_ABS, (uint32_t)SKF_NET_OFF + 12u), /* IPv4 source address */
+      BPF_JUMP(BPF_JMP | BPF_JEQ | BPF_K, INADDR_LOOPBACK, 0, 3),
+      BPF_STMT(BPF_LD | BPF_H | BPF_ABS, 0), /* UDP source port */
+      BPF_JUMP(BPF_JMP | BPF_JEQ | BPF_K, bus->own_port, 0, 1),
+      BPF_STMT(BPF_RET | BPF_K, 0),          /* own: drop */
+      BPF_STMT(BPF_RET | BPF_K, 0xFFFFFFFFu) /* any other node: the whole datagram */
+  };
+  struct sock_fprog prog = {.len = (unsigned short)(sizeof(code) / sizeof(code[0])), .filter = code};
+  bus->udp_own_in_kernel = setsockopt(bus->fd, SOL_SOCKET, SO_ATTACH_FILTER, &prog, sizeof(prog)) == 0;
+  return bus->udp_own_in_kernel;
+}
+
 int tao_can_udp_read(tao_can_bus_t *bus, struct canfd_frame *f, ssize_t *n) {
   struct sockaddr_in from;
   socklen_t fl = sizeof(from);
   /* MSG_TRUNC: the real datagram size comes back, so an oversized datagram is seen as malformed. */
   *n = recvfrom(bus->fd, f, sizeof(*f), MSG_TRUNC, (struct sockaddr *)&from, &fl);
   if (*n < 0) return 1;
+  /* Without the kernel filter (SO_ATTACH_FILTER refused) our own frames arrive here: dropped and counted. */
   const int own = fl >= sizeof(from) && from.sin_addr.s_addr == htonl(INADDR_LOOPBACK) &&
                   ntohs(from.sin_port) == bus->own_port;
   if (own && !bus->recv_own) {

@@ -62,7 +62,9 @@ TEST(CanUdp, ThreeNodesOnOneBusEachReceiveTheOtherTwoButNotThemselves) {
     canfd_frame extra{};
     EXPECT_EQ(tao_can_recv(&node[r], &extra, nullptr, kNothingUs), TAO_CAN_TIMEOUT);
     EXPECT_EQ(seen[0] + seen[1] + seen[2], 2);
-    EXPECT_EQ(node[r].stats.rx_own, 1u);
+    // Its own frame never reached it: dropped by the kernel filter (nothing to count), or after recvfrom.
+    EXPECT_EQ(node[r].udp_own_in_kernel, 1) << "SO_ATTACH_FILTER refused";
+    EXPECT_EQ(node[r].stats.rx_own, node[r].udp_own_in_kernel ? 0u : 1u);
     EXPECT_EQ(node[r].stats.tx_frames, 1u);
   }
   for (auto &n : node) tao_can_close(&n);

@@ -97,6 +97,25 @@ def test_two_lockstep_runs_with_the_same_seed_give_identical_logs(lockstep):
     assert hil_log.record_digest(a) == hil_log.record_digest(b)
 
 
+def test_the_batched_telemetry_carries_every_cycle_once_in_order_and_the_network_saw_the_log(lockstep):
+    """TAO_TELEMETRY_RIGHT goes out in batches (--telemetry-batch, default 10): the samples of the firmware's
+    log must be every cycle of the episode exactly once, in order, with seq +1 per sample; and what lcm-logger
+    received over LCM must be the same messages."""
+    import lcm
+    tel = telemetry(lockstep[0])
+    assert np.array_equal(tel.cycle, np.arange(12500)), "the default episode is 12.5 s at 1 kHz"
+    fw_msgs = [e.data for e in lcm.EventLog(os.path.join(lockstep[0][0], "firmware.lcmlog"), "r")
+               if e.channel == "TAO_TELEMETRY_RIGHT"]
+    net_msgs = [e.data for e in lcm.EventLog(os.path.join(lockstep[0][0], "all.lcmlog"), "r")
+                if e.channel == "TAO_TELEMETRY_RIGHT"]
+    assert len(fw_msgs) == 1250 and net_msgs == fw_msgs
+    batches = [hil_log.telemetry_batch_t.decode(d) for d in fw_msgs]
+    assert [b.seq for b in batches] == list(range(1250))
+    seqs = [m.seq for b in batches for m in b.samples]
+    assert seqs == list(range(12500))
+    assert all(b.utime == b.samples[-1].utime and b.num_samples == 10 for b in batches)
+
+
 def test_a_lockstep_run_replays_bit_exactly(lockstep):
     rc, text = replay.replay(os.path.join(lockstep[0][0], "firmware.lcmlog"))
     assert rc == 0, text

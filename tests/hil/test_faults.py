@@ -84,8 +84,9 @@ def test_a_dead_emulator_faults_the_firmware_on_bus_silence_within_the_bound(tmp
     # times of the firmware's messages.
     stamps = {}
     for ev in lcm.EventLog(os.path.join(str(tmp_path), "all.lcmlog"), "r"):
-        if ev.channel == "TAO_TELEMETRY_RIGHT":
-            stamps[hil_log.telemetry_t.decode(ev.data).cycle] = ev.timestamp
+        if ev.channel == "TAO_TELEMETRY_RIGHT":  # a batch: its samples arrived with it (<= 9 ms after the first)
+            for m in hil_log.telemetry_batch_t.decode(ev.data).samples:
+                stamps[m.cycle] = ev.timestamp
     assert (stamps[faults[0].cycle] - stamps[last_sync]) * 1e-6 < 0.25 + timeout_cycles * dt + 0.5
     assert tel.mode[-1] == MODE_FAULT
 

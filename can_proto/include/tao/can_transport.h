@@ -60,7 +60,7 @@ typedef struct {
   uint64_t tx_errors;     /* other send errors */
   uint64_t rx_frames;     /* frames returned to the caller */
   uint64_t rx_filtered;   /* udp: frames dropped by the accept list (socketcan filters in the kernel) */
-  uint64_t rx_own;        /* udp: own frames dropped (recv_own off) */
+  uint64_t rx_own;        /* udp: own frames dropped after recvfrom (recv_own off, no kernel filter) */
   uint64_t rx_malformed;  /* datagrams/reads that are not a CAN/CAN FD frame (size, len > 64, bad flags) */
   uint64_t rx_errors;     /* other receive errors */
 } tao_can_stats_t;
@@ -74,6 +74,8 @@ typedef struct {
   uint32_t udp_group;   /* udp: group address, host byte order */
   uint16_t udp_port;    /* udp: port, host byte order */
   uint16_t own_port;    /* udp: source port of our own datagrams (to drop them on receive) */
+  int udp_own_in_kernel; /* udp, recv_own off: 1 = a socket filter drops our own datagrams in the kernel
+                          * (no wake-up, no recvfrom for them); 0 = dropped after recvfrom (rx_own) */
   int tx_fd;            /* udp: the send socket (ephemeral port); socketcan: == fd */
   unsigned nfilters;
   tao_can_filter_t filters[TAO_CAN_MAX_FILTERS];

@@ -45,7 +45,7 @@ def rtf(out, extra):
     for ev in lcm.EventLog(os.path.join(out, "all.lcmlog"), "r"):
         if ev.channel.startswith("TAO_TELEMETRY_"):
             wall.append(ev.timestamp)
-            sim.append(hil_log.telemetry_t.decode(ev.data).utime)
+            sim.append(hil_log.telemetry_batch_t.decode(ev.data).utime)  # its last sample's firmware time
     if len(sim) < 2:
         return None
     return (sim[-1] - sim[0]) * 1e-6, (wall[-1] - wall[0]) * 1e-6

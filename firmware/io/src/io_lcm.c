@@ -24,6 +24,7 @@
 #include "tao_rec_meta_t.h"
 #include "tao_rec_output_t.h"
 #include "tao_state_t.h"
+#include "tao_telemetry_batch_t.h"
 #include "tao_telemetry_t.h"
 
 const char *const io_arm_name[IO_NARMS] = {"RIGHT", "LEFT"};
@@ -60,7 +61,11 @@ struct io_lcm {
   _Atomic int64_t rx_ok;
   _Atomic int64_t rx_rej[IO_CHUNK_NREASONS];
   /* publish side */
-  int64_t seq_state[IO_NARMS], seq_telem[IO_NARMS], seq_event, seq_stats, seq_rec;
+  int64_t seq_state[IO_NARMS], seq_telem[IO_NARMS], seq_telem_batch[IO_NARMS], seq_event, seq_stats, seq_rec;
+  int telem_batch;                                       /* samples per message */
+  int telem_n[IO_NARMS];                                 /* samples waiting in the batch */
+  io_telemetry_t telem_buf[IO_NARMS][IO_TELEMETRY_BATCH_MAX];
+  int64_t telem_utime[IO_NARMS][IO_TELEMETRY_BATCH_MAX];
   unsigned char *buf;
   char chan_state[IO_NARMS][32], chan_telem[IO_NARMS][32];
 };
@@ -163,6 +168,29 @@ static tao_chunk_t chunk_to_lcm(const io_chunk_t *c, double *rowsq[], double *ro
   return m;
 }
 
+static void emit_telemetry(io_lcm_t *io, int a) {
+  const int n = io->telem_n[a];
+  if (n <= 0) return;
+  tao_telemetry_t samples[IO_TELEMETRY_BATCH_MAX];
+  for (int i = 0; i < n; ++i) {
+    const io_telemetry_t *t = &io->telem_buf[a][i];
+    tao_telemetry_t *m = &samples[i];
+    *m = (tao_telemetry_t){.utime = io->telem_utime[a][i], .seq = io->seq_telem[a]++, .cycle = t->cycle,
+                           .arm = t->arm, .num_joints = IO_NJ, .q = (double *)t->q, .qd = (double *)t->qd,
+                           .q_pos = (double *)t->q_pos, .q_cmd = (double *)t->q_cmd, .gate = t->gate,
+                           .blend_s = t->blend_s, .mode = t->mode, .faults = t->faults, .step_ns = t->step_ns,
+                           .wake_late_ns = t->wake_late_ns};
+    memcpy(m->wrench_ext, t->wrench_ext, sizeof m->wrench_ext);
+    memcpy(m->wrench_d, t->wrench_d, sizeof m->wrench_d);
+    memcpy(m->wrench_raw, t->wrench_raw, sizeof m->wrench_raw);
+  }
+  const int64_t utime = io->telem_utime[a][n - 1];
+  tao_telemetry_batch_t b = {.utime = utime, .seq = io->seq_telem_batch[a]++, .arm = samples[0].arm,
+                             .num_samples = n, .samples = samples};
+  emit(io, io->chan_telem[a], utime, 1, 1, tao_telemetry_batch_t_encode(io->buf, 0, kEncodeBuf, &b));
+  io->telem_n[a] = 0;
+}
+
 static void handle_out(io_lcm_t *io, const io_out_t *o) {
   int len = -1;
   switch (o->kind) {
@@ -181,18 +209,13 @@ static void handle_out(io_lcm_t *io, const io_out_t *o) {
       break;
     }
     case IO_OUT_TELEMETRY: {
+      /* Collected here, off the control loop; a full batch goes out as one message (count-based, so the
+       * batches, like everything in the log, depend on the cycles alone). */
       const io_telemetry_t *t = &o->u.telemetry;
       int a = t->arm >= 0 && t->arm < IO_NARMS ? t->arm : 0;
-      tao_telemetry_t m = {.utime = o->utime, .seq = io->seq_telem[a]++, .cycle = t->cycle, .arm = t->arm,
-                           .num_joints = IO_NJ, .q = (double *)t->q, .qd = (double *)t->qd,
-                           .q_pos = (double *)t->q_pos, .q_cmd = (double *)t->q_cmd, .gate = t->gate,
-                           .blend_s = t->blend_s, .mode = t->mode, .faults = t->faults, .step_ns = t->step_ns,
-                           .wake_late_ns = t->wake_late_ns};
-      memcpy(m.wrench_ext, t->wrench_ext, sizeof m.wrench_ext);
-      memcpy(m.wrench_d, t->wrench_d, sizeof m.wrench_d);
-      memcpy(m.wrench_raw, t->wrench_raw, sizeof m.wrench_raw);
-      len = tao_telemetry_t_encode(io->buf, 0, kEncodeBuf, &m);
-      emit(io, io->chan_telem[a], o->utime, 1, 1, len);
+      io->telem_buf[a][io->telem_n[a]] = *t;
+      io->telem_utime[a][io->telem_n[a]] = o->utime;
+      if (++io->telem_n[a] >= io->telem_batch) emit_telemetry(io, a);
       break;
     }
     case IO_OUT_EVENT: {
@@ -283,6 +306,7 @@ static void *io_thread(void *arg) {
     drain_out(io);
   }
   drain_out(io);
+  for (int a = 0; a < IO_NARMS; ++a) emit_telemetry(io, a); /* the run's last, short batch */
   return NULL;
 }
 
@@ -317,12 +341,17 @@ io_lcm_t *io_lcm_start(const io_lcm_config_t *cfg, char *err, size_t errlen) {
     snprintf(err, errlen, "io_lcm: narms %d outside 1..%d", cfg->narms, IO_NARMS);
     return NULL;
   }
+  if (cfg->telemetry_batch < 0 || cfg->telemetry_batch > IO_TELEMETRY_BATCH_MAX) {
+    snprintf(err, errlen, "io_lcm: telemetry batch %d outside 1..%d", cfg->telemetry_batch, IO_TELEMETRY_BATCH_MAX);
+    return NULL;
+  }
   io_lcm_t *io = (io_lcm_t *)calloc(1, sizeof *io);
   if (!io) {
     snprintf(err, errlen, "io_lcm: out of memory");
     return NULL;
   }
   io->narms = cfg->narms;
+  io->telem_batch = cfg->telemetry_batch > 0 ? cfg->telemetry_batch : 10;
   size_t cap = cfg->out_capacity > 0 ? (size_t)cfg->out_capacity : 16384;
   io->wait_when_full = cfg->wait_when_full;
   io->out_store = (io_out_t *)calloc(cap, sizeof(io_out_t));

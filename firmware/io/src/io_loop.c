@@ -23,6 +23,7 @@ void fw_options_default(fw_options_t *o) {
   o->can[1] = "auto:vcan1";
   o->lcm_url = "udpm://239.255.76.67:7667?ttl=0";
   o->telemetry_decimation = 1;
+  o->telemetry_batch = 10;
   o->state_every = 33;          /* 1000 / 33 = 30.3 Hz */
   o->chunk_every_states = 6;    /* 6 x 33 ms = 198 ms: 5.05 Hz inference */
   o->sync_policy = 1;
@@ -462,6 +463,7 @@ int fw_init(fw_t *fw, const fw_options_t *o, char *msg, size_t msg_len) {
   lc.output_size = (int32_t)sizeof(tao_core_output_t);
   lc.rt_mode = (int8_t)!o->lockstep;
   lc.wait_when_full = o->lockstep;
+  lc.telemetry_batch = o->telemetry_batch;
   fw->lcm = io_lcm_start(&lc, msg, msg_len);
   if (!fw->lcm) return -1;
   if (!o->lockstep) {

@@ -48,6 +48,8 @@ typedef struct {
   double wrench_ext[6], p_tool[3], R_tool[9];
 } io_state_t;
 
+enum { IO_TELEMETRY_BATCH_MAX = 64 };
+
 typedef struct {
   int64_t cycle;
   int8_t arm, gate, mode;
@@ -127,6 +129,8 @@ typedef struct {
   int8_t rt_mode;
   int out_capacity;         /* outbound ring slots (power of two), 0 = default 16384 */
   int wait_when_full;       /* 1: io_lcm_post waits for room instead of dropping (lockstep) */
+  int telemetry_batch;      /* telemetry samples per TAO_TELEMETRY_<ARM> message, 1..IO_TELEMETRY_BATCH_MAX
+                             * (0 = default 10) */
 } io_lcm_config_t;
 
 typedef struct io_lcm io_lcm_t;

@@ -30,7 +30,8 @@ typedef struct {
   const char *config_path;
   const char *config_text;          /* file contents (recorded in the log's meta) */
   int64_t max_cycles;               /* stop after this many cycles, 0 = until signalled */
-  int telemetry_decimation;         /* publish telemetry every N cycles (1 = 1 kHz), 0 = off */
+  int telemetry_decimation;         /* telemetry every N cycles (1 = 1 kHz), 0 = off */
+  int telemetry_batch;              /* telemetry samples per LCM message (10) */
   int state_every;                  /* cycles between 30 Hz states (33) */
   int chunk_every_states;           /* lockstep sync inference: a chunk is requested every N-th state (6 -> 5 Hz) */
   int sync_policy;                  /* lockstep: wait for the requested chunk (deterministic episodes) */
