@@ -3,4 +3,7 @@
 # routed to it: LCM (udpm://239.255.76.67:7667?ttl=0) and the udp CAN bus can never leave this box.
 set -euo pipefail
 if [ "${TAO_IN_NETNS:-0}" = "1" ]; then exec "$@"; fi
-exec unshare -rn bash -c 'ip link set lo up && ip route add 224.0.0.0/4 dev lo && TAO_IN_NETNS=1 exec "$@"' netns "$@"
+# As root, a plain network namespace keeps the capabilities the real-time processes ask for (SCHED_FIFO,
+# mlockall); otherwise a user namespace (-r) makes the unprivileged caller root in it, without those.
+if [ "$(id -u)" = "0" ]; then userns=""; else userns="-r"; fi
+exec unshare $userns -n bash -c 'ip link set lo up && ip route add 224.0.0.0/4 dev lo && TAO_IN_NETNS=1 exec "$@"' netns "$@"

@@ -7,8 +7,9 @@ cd "$root"
 export TAO_BUILD_DIR="$root/build/release"
 export PYTHONPATH="$root:$root/build/release/lcmtypes/python${PYTHONPATH:+:$PYTHONPATH}"
 rc=0
-# Benches that open no socket run in the host namespace: the user namespace of netns.sh denies SCHED_FIFO,
-# which the real-time lateness bench wants. Everything that talks (udp CAN, LCM) stays inside the netns.
+# Benches that open no socket run in the host namespace (for a non-root caller the user namespace of netns.sh
+# denies SCHED_FIFO, which the real-time lateness bench wants). Everything that talks (udp CAN, LCM) stays
+# inside the netns.
 no_network="bench_io_rt bench_core bench_kin bench_infer bench_can_codec"
 for b in build/release/bench/*; do
   [ -x "$b" ] || continue

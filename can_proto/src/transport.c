@@ -33,6 +33,33 @@ uint64_t tao_can_now_ns(void) {
   return (uint64_t)ts.tv_sec * 1000000000ull + (uint64_t)ts.tv_nsec;
 }
 
+ssize_t tao_can_recv_stamped(int fd, void *buf, size_t len, int flags, void *from, socklen_t *fromlen,
+                             uint64_t *stamp_ns) {
+  struct iovec iov = {.iov_base = buf, .iov_len = len};
+  union {
+    char buf[CMSG_SPACE(sizeof(struct timespec))];
+    struct cmsghdr align;
+  } ctl;
+  struct msghdr msg = {.msg_name = from, .msg_namelen = fromlen ? *fromlen : 0, .msg_iov = &iov, .msg_iovlen = 1,
+                       .msg_control = ctl.buf, .msg_controllen = sizeof(ctl.buf)};
+  const ssize_t n = recvmsg(fd, &msg, flags);
+  if (fromlen) *fromlen = msg.msg_namelen;
+  *stamp_ns = 0;
+  if (n < 0) return n;
+  for (struct cmsghdr *c = CMSG_FIRSTHDR(&msg); c; c = CMSG_NXTHDR(&msg, c)) {
+    if (c->cmsg_level != SOL_SOCKET || c->cmsg_type != SCM_TIMESTAMPNS) continue;
+    struct timespec rt, now_rt, now_mono;
+    memcpy(&rt, CMSG_DATA(c), sizeof rt);
+    /* The kernel stamps on CLOCK_REALTIME; moved to CLOCK_MONOTONIC by the clocks' offset now. */
+    clock_gettime(CLOCK_REALTIME, &now_rt);
+    clock_gettime(CLOCK_MONOTONIC, &now_mono);
+    const int64_t age = ((int64_t)now_rt.tv_sec - (int64_t)rt.tv_sec) * 1000000000LL + (now_rt.tv_nsec - rt.tv_nsec);
+    const int64_t mono = (int64_t)now_mono.tv_sec * 1000000000LL + now_mono.tv_nsec;
+    if (age >= 0 && age < mono) *stamp_ns = (uint64_t)(mono - age);
+  }
+  return n;
+}
+
 static void reset(tao_can_bus_t *bus) {
   memset(bus, 0, sizeof(*bus));
   bus->fd = -1;
@@ -89,8 +116,10 @@ int tao_can_open(tao_can_bus_t *bus, const char *spec, const tao_can_opts_t *opt
   snprintf(bus->name, sizeof(bus->name), "%s", name);
   bus->recv_own = opts ? (opts->recv_own != 0) : 0;
   if (bus->kind == TAO_CAN_KIND_UDP && !bus->recv_own) (void)tao_can_udp_drop_own_in_kernel(bus);
+  /* Receive times from the kernel (when the frame arrived, not when it was read): best effort. */
+  const int on = 1;
+  (void)setsockopt(bus->fd, SOL_SOCKET, SO_TIMESTAMPNS, &on, sizeof(on));
   if (bus->kind == TAO_CAN_KIND_SOCKETCAN && bus->recv_own) {
-    const int on = 1;
     if (setsockopt(bus->fd, SOL_CAN_RAW, CAN_RAW_RECV_OWN_MSGS, &on, sizeof(on)) != 0) {
       bus->last_errno = errno;
       tao_can_close(bus);
@@ -165,15 +194,21 @@ int tao_can_recv(tao_can_bus_t *bus, struct canfd_frame *frame, uint64_t *t_ns, 
   if (!bus || bus->fd < 0 || !frame) return TAO_CAN_EINVAL;
   const uint64_t start = tao_can_now_ns();
   for (;;) {
-    int wait_ms = 0;
+    /* ppoll, not poll: a real-time caller waits to its deadline to the microsecond, not to the next ms. */
+    struct timespec wait = {0, 0};
+    const struct timespec *wait_p = &wait;
     if (timeout_us < 0) {
-      wait_ms = -1;
+      wait_p = NULL;
     } else {
-      const uint64_t spent_us = (tao_can_now_ns() - start) / 1000u;
-      if (spent_us < (uint64_t)timeout_us) wait_ms = (int)(((uint64_t)timeout_us - spent_us + 999u) / 1000u);
+      const uint64_t spent_ns = tao_can_now_ns() - start;
+      const uint64_t total_ns = (uint64_t)timeout_us * 1000u;
+      if (spent_ns < total_ns) {
+        wait.tv_sec = (time_t)((total_ns - spent_ns) / 1000000000u);
+        wait.tv_nsec = (long)((total_ns - spent_ns) % 1000000000u);
+      }
     }
     struct pollfd pfd = {.fd = bus->fd, .events = POLLIN, .revents = 0};
-    const int pr = poll(&pfd, 1, wait_ms);
+    const int pr = ppoll(&pfd, 1, wait_p, NULL);
     if (pr < 0) {
       if (errno == EINTR) continue;
       bus->last_errno = errno;
@@ -185,10 +220,11 @@ int tao_can_recv(tao_can_bus_t *bus, struct canfd_frame *frame, uint64_t *t_ns, 
     memset(&f, 0, sizeof(f));
     ssize_t n;
     int accept = 1;
+    uint64_t stamp = 0;
     if (bus->kind == TAO_CAN_KIND_SOCKETCAN) {
-      n = read(bus->fd, &f, sizeof(f));
+      n = tao_can_recv_stamped(bus->fd, &f, sizeof(f), 0, NULL, NULL, &stamp);
     } else {
-      accept = tao_can_udp_read(bus, &f, &n);
+      accept = tao_can_udp_read(bus, &f, &n, &stamp);
     }
     if (n < 0) {
       if (errno == EAGAIN || errno == EINTR) continue;
@@ -206,7 +242,7 @@ int tao_can_recv(tao_can_bus_t *bus, struct canfd_frame *frame, uint64_t *t_ns, 
       continue;
     }
     *frame = f;
-    if (t_ns) *t_ns = tao_can_now_ns();
+    if (t_ns) *t_ns = stamp ? stamp : tao_can_now_ns();
     bus->stats.rx_frames++;
     return TAO_CAN_OK;
   }

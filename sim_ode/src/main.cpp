@@ -2,6 +2,8 @@
 // Ground truth and episode events on LCM; a per-cycle CSV log on request. `tao_sim --help`.
 #include <getopt.h>
 #include <lcm/lcm.h>
+#include <sched.h>
+#include <sys/mman.h>
 
 #include <cinttypes>
 #include <csignal>
@@ -41,6 +43,8 @@ void usage(FILE* out) {
                "  --lcm URL             LCM URL (default %s); 'none' = no LCM.\n"
                "                        Only ttl=0 multicast or memq:// are accepted: nothing leaves the host.\n"
                "  --truth-every N       publish TAO_SIM_TRUTH every N periods (default 1; 0 = never)\n"
+               "  --rt-priority N       realtime: SCHED_FIFO priority and mlockall, 0 = don't ask (default 70,\n"
+               "                        below the firmware's 80); without the privilege it says so and runs\n"
                "  --log FILE            per-period CSV log (q, qd, tau, wrench read and true, faults; %%.17g)\n"
                "  --quiet               no progress lines on stderr\n"
                "  --help                this text\n"
@@ -139,9 +143,9 @@ int main(int argc, char** argv) {
   uint64_t seed = 0;
   double duration = -1, lockstep_timeout_ms = -1;
   int64_t max_cycles = 0;
-  int truth_every = 1, max_timeouts = 3;
+  int truth_every = 1, max_timeouts = 3, rt_priority = 70;
   bool quiet = false;
-  enum { O_SCENE = 256, O_SEED, O_CAN, O_MODE, O_DUR, O_MAXC, O_LTO, O_MAXT, O_LCM, O_TRUTH, O_LOG, O_QUIET, O_HELP };
+  enum { O_SCENE = 256, O_SEED, O_CAN, O_MODE, O_DUR, O_MAXC, O_LTO, O_MAXT, O_LCM, O_TRUTH, O_LOG, O_QUIET, O_HELP, O_PRIO };
   static const option opts[] = {{"scene", required_argument, nullptr, O_SCENE},
                                 {"seed", required_argument, nullptr, O_SEED},
                                 {"can", required_argument, nullptr, O_CAN},
@@ -152,6 +156,7 @@ int main(int argc, char** argv) {
                                 {"max-timeouts", required_argument, nullptr, O_MAXT},
                                 {"lcm", required_argument, nullptr, O_LCM},
                                 {"truth-every", required_argument, nullptr, O_TRUTH},
+                                {"rt-priority", required_argument, nullptr, O_PRIO},
                                 {"log", required_argument, nullptr, O_LOG},
                                 {"quiet", no_argument, nullptr, O_QUIET},
                                 {"help", no_argument, nullptr, O_HELP},
@@ -178,6 +183,7 @@ int main(int argc, char** argv) {
       case O_MAXT: max_timeouts = static_cast<int>(number(optarg, "--max-timeouts", 1, 1e6)); break;
       case O_LCM: lcm_url = optarg; break;
       case O_TRUTH: truth_every = static_cast<int>(number(optarg, "--truth-every", 0, 1e9)); break;
+      case O_PRIO: rt_priority = static_cast<int>(number(optarg, "--rt-priority", 0, 99)); break;
       case O_LOG: log_path = optarg; break;
       case O_QUIET: quiet = true; break;
       case O_HELP: usage(stdout); return 0;
@@ -267,9 +273,20 @@ int main(int argc, char** argv) {
     static const char* kinds[] = {"START", "SUCCESS", "FAILURE", "FAULT", "END"};
     if (!quiet) std::fprintf(stderr, "[tao_sim] cycle %" PRId64 ": %s %s\n", e.cycle, kinds[e.kind], e.reason.c_str());
   };
+  std::string rt = "";
+  if (!ro.lockstep && rt_priority > 0) {
+    // Real time: the robot's own 1 kHz clock should not wait behind ordinary processes (as on the firmware).
+    sched_param sp{};
+    sp.sched_priority = rt_priority;
+    const bool fifo = sched_setscheduler(0, SCHED_FIFO, &sp) == 0;
+    // MCL_CURRENT only: the world is built; with MCL_FUTURE a later ODE allocation past RLIMIT_MEMLOCK would fail.
+    const bool locked = mlockall(MCL_CURRENT) == 0;
+    rt = std::string(", SCHED_FIFO ") + (fifo ? "granted" : "not permitted") + ", mlockall " + (locked ? "ok" : "not permitted");
+    if (!fifo) std::fprintf(stderr, "[tao_sim] real time without SCHED_FIFO (not permitted here): deadlines may slip\n");
+  }
   if (!quiet)
-    std::fprintf(stderr, "[tao_sim] scene %s, seed %" PRIu64 ", %s, bus %s, LCM %s\n", scene.name.c_str(), seed,
-                 mode.c_str(), bus.describe().c_str(), lcm_url.c_str());
+    std::fprintf(stderr, "[tao_sim] scene %s, seed %" PRIu64 ", %s%s, bus %s, LCM %s\n", scene.name.c_str(), seed,
+                 mode.c_str(), rt.c_str(), bus.describe().c_str(), lcm_url.c_str());
   const tao::sim::RunResult r = tao::sim::run_episode(sim, bus, ro, hooks);
   const auto& n = bus.counters();
   std::fprintf(stderr,

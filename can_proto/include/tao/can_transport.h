@@ -92,7 +92,8 @@ void tao_can_close(tao_can_bus_t *bus);
 int tao_can_send(tao_can_bus_t *bus, const struct canfd_frame *frame);
 
 /* Receive one frame that passes the filters. timeout_us: 0 = poll once, < 0 = wait forever.
- * Classical CAN frames arrive as canfd_frame with flags 0 and len <= 8. t_ns may be NULL.
+ * Classical CAN frames arrive as canfd_frame with flags 0 and len <= 8. *t_ns (may be NULL): when the frame
+ * arrived, CLOCK_MONOTONIC [ns] (the kernel's SO_TIMESTAMPNS stamp; the read time where there is none).
  * Returns TAO_CAN_OK, TAO_CAN_TIMEOUT or an error. */
 int tao_can_recv(tao_can_bus_t *bus, struct canfd_frame *frame, uint64_t *t_ns, int64_t timeout_us);
 

@@ -4,10 +4,12 @@
 1. Lockstep real-time factor, one arm and two arms: simulated seconds per wall second of the whole loop
    (emulator physics + CAN FD over the udp bus + firmware core step + record log + synchronous policy).
    Target: >= 10x real time for one arm.
-2. LCM chunk latency, policy publish -> core consumption, from a real-time episode (the chunk's utime is the
-   policy's CLOCK_MONOTONIC publish time; the consuming cycle's core time is the firmware's CLOCK_MONOTONIC
-   deadline): p50/p99/p99.9/max.
-The real-time loop's wake-up lateness over 60 s is bench_io_rt (build/<dir>/bench/).
+2. A 60 s real-time episode (emulator and firmware on their own 1 kHz clocks; SCHED_FIFO + mlockall where
+   permitted, i.e. as root, see scripts/netns.sh): the firmware's wake-up lateness p50/p99/p99.9/max and missed
+   cycles (target: 0 in 60 s), the emulator's deadline misses, and the LCM chunk latency, policy publish ->
+   core consumption (the chunk's utime is the policy's CLOCK_MONOTONIC publish time; the consuming cycle's core
+   time is the firmware's CLOCK_MONOTONIC deadline).
+The bare real-time loop (no sockets, no other processes) is bench_io_rt (build/<dir>/bench/).
 """
 import os
 import subprocess
@@ -22,6 +24,7 @@ sys.path.insert(0, os.path.join(ROOT, "tools"))
 import hil_log  # noqa: E402
 
 SECONDS = float(os.environ.get("TAO_BENCH_HIL_SECONDS", "10"))
+RT_SECONDS = float(os.environ.get("TAO_BENCH_RT_SECONDS", "60"))
 
 
 def episode(out, *args):
@@ -75,10 +78,12 @@ def main():
         else:
             print("two arms: episode failed")
 
-    print("=== LCM chunk latency, policy publish -> core consumption (real-time episode)")
+    print(f"=== real-time episode, {RT_SECONDS:.0f} s: firmware wake-up lateness, missed cycles, LCM chunk latency")
     with tempfile.TemporaryDirectory() as d:
         out = os.path.join(d, "rt")
-        rc, _ = episode(out, "--realtime", "--duration", str(min(SECONDS, 8.0)))
+        rc, _ = episode(out, "--realtime", "--duration", str(RT_SECONDS))
+        with open(os.path.join(out, "sim.out")) as f:
+            sim_line = [ln.strip() for ln in f if "episode ended" in ln or "deadline misses" in ln]
         log = hil_log.read(os.path.join(out, "firmware.lcmlog"))
         lat = np.array([c.utime - c.chunk.utime for c in log.chunks], dtype=float)
         rx = np.array([c.rx_utime - c.chunk.utime for c in log.chunks], dtype=float)
@@ -92,12 +97,16 @@ def main():
         tel = log.telemetry.get("RIGHT")
         if tel is not None and len(tel.wake_late_ns):
             late = tel.wake_late_ns / 1e3
-            print(f"firmware wake-up lateness in that episode [us]: p50 {pct(late, 50):.1f}  p99 {pct(late, 99):.1f}"
+            print(f"firmware wake-up lateness [us]: p50 {pct(late, 50):.1f}  p99 {pct(late, 99):.1f}"
                   f"  p99.9 {pct(late, 99.9):.1f}  max {late.max():.1f}")
         if log.stats:
             s = log.stats[-1]
-            print(f"missed cycles {s.missed_cycles}, overruns {s.overruns}, SCHED_FIFO {bool(s.sched_fifo)}, "
-                  f"mlockall {bool(s.mlocked)}")
+            cycles = len(tel.cycle) if tel is not None else 0
+            print(f"firmware: missed cycles {s.missed_cycles} in {cycles} (target 0: "
+                  f"{'met' if s.missed_cycles == 0 else 'NOT met'}), overruns {s.overruns}, "
+                  f"SCHED_FIFO {bool(s.sched_fifo)}, mlockall {bool(s.mlocked)}")
+        if sim_line:
+            print("emulator:", sim_line[-1])
 
 
 if __name__ == "__main__":

@@ -17,7 +17,7 @@ int io_bus_open(io_bus_t *b, const char *spec) {
 
 void io_bus_close(io_bus_t *b) { tao_can_close(&b->bus); }
 
-static void take_frame(io_bus_t *b, const struct canfd_frame *f) {
+static void take_frame(io_bus_t *b, const struct canfd_frame *f, uint64_t t_ns) {
   tao_can_msg_t m;
   tao_e2e_status_t s = tao_can_decode(&b->rx, f, &m);
   if (!tao_e2e_accepted(s)) {
@@ -34,6 +34,7 @@ static void take_frame(io_bus_t *b, const struct canfd_frame *f) {
   } else if (m.index == TAO_CAN_IDX_SYNC) {
     b->sync = m.u.sync;
     b->sync_new = 1;
+    b->sync_rx_ns = (int64_t)t_ns;
   } else if (m.index == TAO_CAN_IDX_ESTOP_ROBOT) {
     if (m.u.estop.active) b->estop_robot = 1;
   }
@@ -42,8 +43,9 @@ static void take_frame(io_bus_t *b, const struct canfd_frame *f) {
 int io_bus_poll(io_bus_t *b) {
   struct canfd_frame f;
   int n = 0;
-  while (tao_can_recv(&b->bus, &f, NULL, 0) == TAO_CAN_OK) {
-    take_frame(b, &f);
+  uint64_t t_ns = 0;
+  while (tao_can_recv(&b->bus, &f, &t_ns, 0) == TAO_CAN_OK) {
+    take_frame(b, &f, t_ns);
     ++n;
   }
   return n;

@@ -410,6 +410,7 @@ static int run_realtime(fw_t *fw, volatile int *stop) {
   io_late_hist_reset(&fw->late);
   io_rt_clock_start(&fw->clock, period_ns);
   int64_t t_start_ns = fw->clock.next_ns - period_ns;
+  int64_t phase_rx_ns = 0; /* the SYNC arrival the phase lock last used */
   while (!*stop && (fw->opt.max_cycles == 0 || fw->cycles_run < fw->opt.max_cycles)) {
     int64_t late = io_rt_clock_wait(&fw->clock);
     int64_t deadline_ns = fw->clock.next_ns - period_ns; /* the deadline we just woke for */
@@ -423,6 +424,16 @@ static int run_realtime(fw_t *fw, volatile int *stop) {
     /* Cycle index and core time from the absolute clock: a missed deadline shows as a cycle jump. */
     int64_t cycle = (deadline_ns - t_start_ns) / period_ns;
     fw_cycle(fw, cycle, deadline_ns / 1000, fresh, (int32_t)(late > INT32_MAX ? INT32_MAX : late));
+    fw->last_cycle = cycle;
+    /* Phase lock to the robot's clock (the first arm's bus; io_rt_phase_shift): later deadlines, and the
+     * origin the cycle index counts from, move together, so the index still advances by one per period. */
+    const int64_t rx_ns = fw->bus[0].sync_rx_ns;
+    if (rx_ns != 0 && rx_ns != phase_rx_ns) {
+      const int64_t shift = io_rt_phase_shift(deadline_ns, rx_ns, period_ns, phase_rx_ns == 0);
+      phase_rx_ns = rx_ns;
+      io_rt_clock_shift(&fw->clock, shift);
+      t_start_ns += shift;
+    }
     io_rt_clock_done(&fw->clock);
   }
   return 0;
@@ -486,7 +497,9 @@ void fw_shutdown(fw_t *fw, const char *why) {
   for (int a = 0; a < fw->opt.narms; ++a) {
     if (!fw->bus_open[a]) continue;
     const double *q = fw->out[a].mode == TAO_MODE_INIT ? fw->bus[a].js.q_rad : fw->out[a].q_cmd;
-    io_bus_send_cmd(&fw->bus[a], (uint32_t)(fw->last_cycle + 1), TAO_CAN_MODE_HOLD, q);
+    /* Lockstep: the period after the last one stepped; real time: the robot's newest period (as fw_cycle). */
+    const uint32_t cmd_cycle = fw->opt.lockstep ? (uint32_t)(fw->last_cycle + 1) : fw->bus[a].sync.cycle;
+    io_bus_send_cmd(&fw->bus[a], cmd_cycle, TAO_CAN_MODE_HOLD, q);
   }
   if (fw->lcm) {
     int64_t t_us = fw->opt.lockstep ? (fw->last_cycle + 1) * (int64_t)llround(fw->params[0].dt * 1e6) : io_now_ns() / 1000;

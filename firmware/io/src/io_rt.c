@@ -82,3 +82,18 @@ int64_t io_rt_clock_wait(io_rt_clock_t *c) {
 void io_rt_clock_done(io_rt_clock_t *c) {
   if (io_now_ns() > c->next_ns) c->overruns++;
 }
+
+void io_rt_clock_shift(io_rt_clock_t *c, int64_t shift_ns) { c->next_ns += shift_ns; }
+
+int64_t io_rt_phase_shift(int64_t deadline_ns, int64_t sync_rx_ns, int64_t period_ns, int first) {
+  const int64_t half = period_ns / 2;
+  int64_t e = (deadline_ns - sync_rx_ns - half) % period_ns; /* phase error: we want deadline = rx + T/2 */
+  if (e < -half) e += period_ns;
+  if (e >= half) e -= period_ns;
+  if (first) return -e;
+  const int64_t step = period_ns / 20;
+  int64_t s = -e / 8;
+  if (s > step) s = step;
+  if (s < -step) s = -step;
+  return s;
+}

@@ -2,6 +2,8 @@
 // missed deadlines counted instead of bursting, and the lateness histogram's quantiles.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
 #include <ctime>
 
 #include "tao/io_rt.h"
@@ -47,4 +49,38 @@ TEST(IoRt, AStallIsCountedAsMissedCyclesNotCaughtUpInABurst) {
   for (int i = 0; i < 3; ++i) io_rt_clock_wait(&c);
   EXPECT_GE(io_now_ns() - t_catchup, 2 * kPeriod);
   EXPECT_GE(t_catchup, t);
+}
+
+TEST(IoRt, ThePhaseLockPutsTheDeadlineHalfAPeriodAfterTheRobotsSyncAndHoldsItThroughJitter) {
+  const int64_t T = 1000000;  // 1 ms [ns]
+  // First SYNC: the whole error at once, wrapped to [-T/2, T/2): a deadline 100 us after the SYNC moves
+  // 400 us later; one 100 us before it (900 us after the previous one) moves 400 us earlier.
+  EXPECT_EQ(io_rt_phase_shift(5 * T + 100000, 5 * T, T, 1), 400000);
+  EXPECT_EQ(io_rt_phase_shift(5 * T - 100000, 5 * T, T, 1), -400000);
+  EXPECT_EQ(io_rt_phase_shift(7 * T + T / 2, 3 * T, T, 1), 0);  // already locked, whatever the periods between
+  // Then 1/8 of the error per cycle, at most T/20: a 400 us error takes 50 us steps, not one jump.
+  EXPECT_EQ(io_rt_phase_shift(T / 2 + 400000, 0, T, 0), -50000);
+  EXPECT_EQ(io_rt_phase_shift(T / 2 + 8000, 0, T, 0), -1000);
+  // Closed loop: a robot whose SYNC arrives with +-30 us of jitter (deterministic pseudo-random), a
+  // firmware starting at the worst phase (its deadline on the SYNC): locked within 5 us of T/2 on average,
+  // never drifting back towards the edge.
+  int64_t deadline = 0, offset_sum = 0;
+  uint32_t r = 12345;
+  bool first = true;
+  double worst = 0;
+  for (int k = 0; k < 2000; ++k) {
+    r = r * 1664525u + 1013904223u;
+    const int64_t jitter = static_cast<int64_t>(r >> 16) % 60001 - 30000;
+    const int64_t sync_rx = k * T + jitter;
+    const int64_t shift = io_rt_phase_shift(deadline, sync_rx, T, first);
+    first = false;
+    deadline += T + shift;
+    if (k >= 100) {
+      const int64_t phase = deadline - ((k + 1) * T);  // next deadline relative to the next nominal SYNC
+      offset_sum += phase;
+      worst = std::max(worst, std::fabs(static_cast<double>(phase - T / 2)));
+    }
+  }
+  EXPECT_NEAR(static_cast<double>(offset_sum) / 1900.0, T / 2, 5000.0);
+  EXPECT_LT(worst, 0.1 * T);  // jitter through the 1/8 filter: far from the edges at 0 and T
 }

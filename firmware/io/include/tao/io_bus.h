@@ -32,6 +32,7 @@ typedef struct {
   tao_can_wrench_t wr;
   tao_can_sync_t sync;
   int js_new, wr_new, sync_new; /* set on arrival, cleared by io_bus_take_feedback() */
+  int64_t sync_rx_ns;         /* CLOCK_MONOTONIC arrival of the newest SYNC [ns] (the real-time phase lock) */
   int estop_robot;            /* 1 once the robot sent ESTOP active */
   uint64_t frames_ok;         /* accepted frames */
   uint64_t frames_bad;        /* every E2E reject */

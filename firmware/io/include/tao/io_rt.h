@@ -53,6 +53,17 @@ void io_rt_clock_start(io_rt_clock_t *c, int64_t period_ns);
 int64_t io_rt_clock_wait(io_rt_clock_t *c);
 /* Call when the cycle's work is done: counts an overrun when it ended past the next deadline. */
 void io_rt_clock_done(io_rt_clock_t *c);
+/* Move every later deadline by shift_ns (the phase lock below). */
+void io_rt_clock_shift(io_rt_clock_t *c, int64_t shift_ns);
+
+/* Phase lock to the robot's clock. The robot sends SYNC + state at the start of its period and takes the
+ * command until the period's end; two free-running 1 kHz clocks at an unlucky phase put the firmware's wake-up
+ * next to the SYNC, where jitter decides whether the command answers this period or the last (stale). Locked,
+ * the firmware wakes half a period after the SYNC arrives: the state is in, and the command has half a period
+ * to reach the robot. Given a deadline and the arrival time of the newest SYNC before it, the shift [ns] to
+ * apply to the next deadlines: the whole phase error the first time (`first`), then 1/8 of it, at most
+ * period/20 per cycle (jitter is filtered, drift between two clocks followed). Error wrapped to [-T/2, T/2). */
+int64_t io_rt_phase_shift(int64_t deadline_ns, int64_t sync_rx_ns, int64_t period_ns, int first);
 
 #ifdef __cplusplus
 }
