@@ -66,6 +66,7 @@ TEST(Scene, BrokenFilesAreRefusedWithTheKeyInTheMessage) {
        "dispense_travel"},
       {"[[perturbation]]\nkind = \"push\"\nobject = \"ghost\"\n", "perturbation[0].object"},
       {"[ft_sensor]\nnoise_sigma = [0, 0, 0, 0, 0, nan]\n", "ft_sensor.noise_sigma"},
+      {"[robot]\nurdf = \"x.urdf\"\nft_model = \"kalman\"\n", "robot.ft_model"},
   };
   for (const auto& c : cases) {
     SceneSpec sc;
