@@ -8,23 +8,18 @@
 #include <thread>
 
 #include "fw_standin.hpp"
+#include "sim_test_util.hpp"
 #include "tao/sim/runner.hpp"
 
 namespace tao::sim {
 namespace {
 
-const std::string kScenes = TAO_SOURCE_DIR "/sim_ode/scenes/";
 
 // A group/port of its own (239.255.68.x: outside the 239.255.67.x range tao_can derives from bus names) so
 // parallel tests of other components never cross this bus.
 std::string bus_spec(int n) { return "udp:simtest@239.255.68." + std::to_string(n) + ":" + std::to_string(42300 + n); }
 
-SceneSpec table() {
-  SceneSpec sc;
-  std::string err;
-  EXPECT_TRUE(load_scene(kScenes + "table.toml", &sc, &err)) << err;
-  return sc;
-}
+SceneSpec table() { return test::load("table.toml"); }
 
 struct RobotThread {
   Sim sim;

@@ -8,12 +8,11 @@
 #include <cmath>
 #include <cstdio>
 
+#include "sim_test_util.hpp"
 #include "tao/sim/sim.hpp"
 
 namespace tao::sim {
 namespace {
-
-const std::string kScenes = TAO_SOURCE_DIR "/sim_ode/scenes/";
 
 // Joint offset that moves the sensor origin by dx [m] (world), from a finite-difference position Jacobian
 // of the URDF's forward kinematics at q (least-norm solution). Joint 6 stays put: at the pressing pose it is
@@ -46,9 +45,8 @@ struct Trace {
 };
 
 Trace run(FtModel model) {
-  SceneSpec sc;
+  SceneSpec sc = test::load("compliant_surface.toml");
   std::string err;
-  EXPECT_TRUE(load_scene(kScenes + "compliant_surface.toml", &sc, &err)) << err;
   sc.ft = FtSensorParams{};
   sc.robot.ft_model = model;
   sc.duration_s = 1e9;
@@ -77,10 +75,8 @@ Trace run(FtModel model) {
   Sim s;
   EXPECT_TRUE(s.init(sc, 1, &err)) << err;
   Trace r;
-  Command c;
-  c.mode = ServoMode::kPosition;
   for (int k = 0; k < 2600; ++k) {
-    c.q_cmd = q_at(k);
+    const Command c = test::hold_at(q_at(k));
     s.step(&c, false);
     r.w.push_back(s.wrench_true());
     r.contact.push_back(s.objects()[0].in_contact);

@@ -4,33 +4,16 @@
 #include <algorithm>
 #include <cmath>
 
+#include "sim_test_util.hpp"
 #include "tao/sim/sim.hpp"
 
 namespace tao::sim {
 namespace {
 
 constexpr double kG = 9.81;  // [m/s^2], the scenes' gravity
-const std::string kScenes = TAO_SOURCE_DIR "/sim_ode/scenes/";
-
-SceneSpec load(const std::string& name) {
-  SceneSpec sc;
-  std::string err;
-  EXPECT_TRUE(load_scene(kScenes + name, &sc, &err)) << err;
-  return sc;
-}
-
-Command hold_at(const std::vector<double>& q) {
-  Command c;
-  c.mode = ServoMode::kPosition;
-  c.q_cmd = q;
-  return c;
-}
-
-std::vector<double> joints(const Sim& s) {
-  std::vector<double> q(static_cast<size_t>(s.num_joints()));
-  for (int i = 0; i < s.num_joints(); ++i) q[static_cast<size_t>(i)] = s.q(i);
-  return q;
-}
+using test::hold_at;
+using test::joints;
+using test::load;
 
 TEST(Physics, AFreeBodyFallsAsGravityPredicts) {
   SceneSpec sc;
@@ -275,15 +258,8 @@ TEST(Physics, AServoPushingIntoTheTableNeverExceedsItsEffortLimit) {
 SceneSpec PadWithSteelBox() {
   SceneSpec sc = load("compliant_surface.toml");
   sc.has_robot = false;
-  ObjectSpec box;
-  box.name = "box";
-  box.kind = ObjectKind::kBox;
-  box.size = Eigen::Vector3d(0.05, 0.05, 0.02);
-  box.fixed = false;
-  box.mass = 1.0;
-  box.material = "steel";
-  box.pose.translation() = Eigen::Vector3d(0.5, -0.5, 0.505 + 0.01);
-  sc.objects.push_back(box);
+  sc.objects.push_back(test::free_box("box", Eigen::Vector3d(0.05, 0.05, 0.02), 1.0, "steel",
+                                      Eigen::Vector3d(0.5, -0.5, 0.505 + 0.01)));
   return sc;
 }
 

@@ -4,25 +4,17 @@
 #include <cmath>
 #include <cstring>
 
+#include "sim_test_util.hpp"
 #include "tao/sim/sim.hpp"
 
 namespace tao::sim {
 namespace {
 
-const std::string kScenes = TAO_SOURCE_DIR "/sim_ode/scenes/";
-
-SceneSpec load(const std::string& name) {
-  SceneSpec sc;
-  std::string err;
-  EXPECT_TRUE(load_scene(kScenes + name, &sc, &err)) << err;
-  return sc;
-}
+using test::load;
 
 // A scripted command stream: a slow sine on every joint around q0, with every 37th command lost.
 Command scripted(const SceneSpec& sc, int k, bool* present) {
-  Command c;
-  c.mode = ServoMode::kPosition;
-  c.q_cmd = sc.robot.q0;
+  Command c = test::hold_at(sc.robot.q0);
   for (size_t i = 0; i < c.q_cmd.size(); ++i) c.q_cmd[i] += 0.1 * std::sin(2.0 * M_PI * 0.5 * k * 1e-3 + static_cast<double>(i));
   *present = k % 37 != 5;
   return c;
@@ -73,9 +65,7 @@ TEST(Robot, LostCommandsAreHeldThenFaultAfterTheConfiguredCount) {
   Sim s;
   std::string err;
   ASSERT_TRUE(s.init(sc, 1, &err)) << err;
-  Command c;
-  c.mode = ServoMode::kPosition;
-  c.q_cmd = sc.robot.q0;
+  Command c = test::hold_at(sc.robot.q0);
   c.q_cmd[0] += 0.05;  // a target 0.05 rad away on joint 1
   for (int k = 0; k < 5; ++k) s.step(&c, false);
   // Commands stop: the drive keeps tracking the last one (hold) for 19 periods, no fault yet.
@@ -115,9 +105,7 @@ TEST(Robot, AnEmergencyStopBrakesTheMovingArm) {
   Sim s;
   std::string err;
   ASSERT_TRUE(s.init(sc, 1, &err)) << err;
-  Command c;
-  c.mode = ServoMode::kPosition;
-  c.q_cmd = sc.robot.q0;
+  Command c = test::hold_at(sc.robot.q0);
   c.q_cmd[0] += 1.0;  // far target: joint 1 runs at its velocity limit
   for (int k = 0; k < 100; ++k) s.step(&c, false);
   ASSERT_GT(std::fabs(s.qd(0)), 2.0);
@@ -143,9 +131,7 @@ TEST(Robot, TheCommandReachesTheDriveAfterTheConfiguredLatency) {
     Sim s;
     std::string err;
     ASSERT_TRUE(s.init(sc, 1, &err)) << err;
-    Command c;
-    c.mode = ServoMode::kPosition;
-    c.q_cmd = sc.robot.q0;
+    Command c = test::hold_at(sc.robot.q0);
     for (int k = 0; k < 10; ++k) s.step(&c, false);
     Command step = c;
     step.q_cmd[2] += 0.01;
@@ -163,9 +149,7 @@ TEST(Robot, NonFiniteOrMisSizedCommandsAreRejectedAndCountedNeverApplied) {
   Sim s;
   std::string err;
   ASSERT_TRUE(s.init(sc, 1, &err)) << err;
-  Command bad;
-  bad.mode = ServoMode::kPosition;
-  bad.q_cmd = sc.robot.q0;
+  Command bad = test::hold_at(sc.robot.q0);
   bad.q_cmd[3] = std::nan("");
   Command short_cmd = bad;
   short_cmd.q_cmd.resize(3);

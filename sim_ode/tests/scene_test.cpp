@@ -5,12 +5,13 @@
 #include <fstream>
 #include <iterator>
 
+#include "sim_test_util.hpp"
 #include "tao/sim/sim.hpp"
 
 namespace tao::sim {
 namespace {
 
-const std::string kScenes = TAO_SOURCE_DIR "/sim_ode/scenes/";
+using test::kScenes;
 
 std::string write_tmp(const std::string& text) {
   static int n = 0;
@@ -130,15 +131,8 @@ TEST(Scene, PerturbationsComeFromTheSeedAndPushFreeObjects) {
   std::string err;
   ASSERT_TRUE(load_scene(kScenes + "table.toml", &sc, &err)) << err;
   sc.has_robot = false;
-  ObjectSpec box;
-  box.name = "box";
-  box.kind = ObjectKind::kBox;
-  box.size = Eigen::Vector3d(0.05, 0.05, 0.05);
-  box.fixed = false;
-  box.mass = 0.5;
-  box.material = "wood";
-  box.pose.translation() = Eigen::Vector3d(0.55, -0.3, 0.40 + 0.025);
-  sc.objects.push_back(box);
+  sc.objects.push_back(test::free_box("box", Eigen::Vector3d(0.05, 0.05, 0.05), 0.5, "wood",
+                                      Eigen::Vector3d(0.55, -0.3, 0.40 + 0.025)));
   PerturbationSpec jitter;
   jitter.kind = "pose_noise";
   jitter.object = "box";
