@@ -725,8 +725,8 @@ void Sim::step(const Command* cmd, bool estop_active) {
   }
   if (has_robot_ && model_.has_ft()) {
     double w[6];
-    Eigen::Vector3d f_c, m_c;
-    tool_contact_wrench(&f_c, &m_c);
+    Eigen::Vector3d f_c = Eigen::Vector3d::Zero(), m_c = Eigen::Vector3d::Zero();
+    if (model_.ft_model() == FtModel::kNewtonEuler) tool_contact_wrench(&f_c, &m_c);  // joint feedback has them
     model_.ft_wrench(f_c, m_c, h_, w);
     for (size_t i = 0; i < 6; ++i) wrench_true_[i] = w[i];
     ft_saturated_ = ft_.sample(wrench_true_, scene_.dt_control, rng_, &wrench_meas_);
