@@ -26,6 +26,26 @@ target_compile_definitions(tao_sim_core PUBLIC dDOUBLE)
 target_link_libraries(tao_sim_core PUBLIC PkgConfig::ODE Eigen3::Eigen PRIVATE tao_toml ${TAO_URDFDOM_MODEL})
 tao_warnings(tao_sim_core)
 
+# The cameras (src/render: EGL context, scene drawing, cameras; sim_ode/README.md "Cameras"): OpenGL through
+# libglvnd (libOpenGL + libEGL), headless, the GPU's driver or Mesa's llvmpipe.
+find_package(OpenGL REQUIRED COMPONENTS OpenGL EGL)
+add_library(tao_sim_render STATIC
+  src/render/gl_context.cpp
+  src/render/mesh.cpp
+  src/render/lights.cpp
+  src/render/scene_draw.cpp
+  src/render/renderer.cpp
+  src/render/camera_spec.cpp
+  src/render/cameras.cpp)
+target_link_libraries(tao_sim_render PUBLIC tao_sim_core PRIVATE tao_toml OpenGL::OpenGL OpenGL::EGL Threads::Threads)
+tao_warnings(tao_sim_render)
+
+# tao_render: a scene's cameras at its initial state (and after N held periods), as PPM files: for people and
+# for the tests' projection oracle.
+add_executable(tao_render src/render/tao_render.cpp)
+target_link_libraries(tao_render PRIVATE tao_sim_render)
+tao_warnings(tao_render)
+
 set(TAO_SIM_SCENES ${CMAKE_CURRENT_SOURCE_DIR}/scenes)
 
 foreach(t physics robot scene ft_sensor ft_model task)
@@ -33,6 +53,10 @@ foreach(t physics robot scene ft_sensor ft_model task)
   target_link_libraries(tao_sim_${t}_test PRIVATE tao_sim_core)
   target_compile_definitions(tao_sim_${t}_test PRIVATE TAO_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 endforeach()
+tao_add_gtest(tao_sim_render_test tests/render_test.cpp)
+target_link_libraries(tao_sim_render_test PRIVATE tao_sim_render)
+target_include_directories(tao_sim_render_test PRIVATE src/render)
+target_compile_definitions(tao_sim_render_test PRIVATE TAO_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 
 # The robot side of the bus and the binary need can_proto's tao_can (and LCM for ground truth).
 if(TARGET tao_can AND TARGET tao_lcmtypes)
@@ -41,7 +65,7 @@ if(TARGET tao_can AND TARGET tao_lcmtypes)
   tao_warnings(tao_sim_bus)
 
   add_executable(tao_sim src/main.cpp)
-  target_link_libraries(tao_sim PRIVATE tao_sim_bus tao_lcmtypes)
+  target_link_libraries(tao_sim PRIVATE tao_sim_bus tao_sim_render tao_lcmtypes)
   tao_warnings(tao_sim)
 
   tao_add_gtest(tao_sim_bus_test tests/bus_test.cpp)
@@ -55,4 +79,7 @@ if(TARGET tao_sim_bus)
   tao_add_bench(bench_sim bench/bench_sim.cpp)
   target_link_libraries(bench_sim PRIVATE tao_sim_bus Threads::Threads)
   target_compile_definitions(bench_sim PRIVATE TAO_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+  tao_add_bench(bench_render bench/bench_render.cpp)
+  target_link_libraries(bench_render PRIVATE tao_sim_bus tao_sim_render Threads::Threads)
+  target_compile_definitions(bench_render PRIVATE TAO_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 endif()

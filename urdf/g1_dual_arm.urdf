@@ -28,8 +28,27 @@
     <arm>_tool_mount_joint (fixed) <arm>_ft_sensor_link -> <arm>_tool_mount_link : tool mount face
   Tools (gripper, peeler, eraser, knife) live in urdf/tools/<tool>.urdf and are composed onto
   <arm>_tool_mount_link at build time (urdf/compose.py).
+
+  Visual geometry (what the emulator's cameras render, sim_ode/README.md "Cameras"): the collision primitives
+  with the G1's colours (the materials below: white shells, grey actuator housings, black sensor and head).
+
+  Cameras (the G1's three RGB cameras; intrinsics in urdf/cameras.toml): massless links on fixed joints, each a
+  body frame <name>_camera_link (x along the optical axis, y left, z up) and its optical frame
+  <name>_camera_optical_frame (z along the optical axis, x right in the image, y down: the pinhole model's axes).
+    head_camera          on the head's face, 5 mm in front of its shell, looking 67 deg down at the table
+                         workspace of both arms (its optical axis through (0.70, 0, 0.40) m of base_link, image
+                         right = the robot's right; 110 deg wide: urdf/cameras.toml)
+    <arm>_wrist_camera   on a bracket of link 7 beside the tool, 7 cm off the flange axis (along the tool mount's
+                         y, clear of the gripper's 7 cm housing) and 10 cm out of the flange, tilted 19.3 deg towards
+                         the axis so that it crosses 0.30 m out of the flange (beyond every tool's TCP): it sees the
+                         tool's end and what lies in front of it, the tool at the bottom of the image
 -->
 <robot name="g1_dual_arm">
+  <material name="g1_white"><color rgba="0.88 0.88 0.86 1"/></material>
+  <material name="g1_grey"><color rgba="0.36 0.37 0.40 1"/></material>
+  <material name="g1_black"><color rgba="0.10 0.10 0.11 1"/></material>
+  <material name="aluminium"><color rgba="0.70 0.72 0.75 1"/></material>
+  <material name="camera_black"><color rgba="0.05 0.05 0.05 1"/></material>
   <!-- ===================== torso (fixed) ===================== -->
   <!-- Published inertials: torso and head masses are plausible for the G1 (chassis and column), kept. -->
   <link name="base_link">
@@ -38,6 +57,11 @@
       <mass value="23.209"/>
       <inertia ixx="0.387" ixy="0.000135" ixz="0.00669" iyy="0.3668" iyz="0.000106" izz="0.5469"/>
     </inertial>
+    <visual>
+      <origin xyz="0.0 0.0 -0.1" rpy="0.0 0.0 0.0"/>
+      <geometry><box size="0.5 0.45 0.25"/></geometry>
+      <material name="g1_grey"/>
+    </visual>
     <collision>
       <origin xyz="0.0 0.0 -0.1" rpy="0.0 0.0 0.0"/>
       <geometry><box size="0.5 0.45 0.25"/></geometry>
@@ -49,6 +73,11 @@
       <mass value="3.2628"/>
       <inertia ixx="0.01283" ixy="8.25e-06" ixz="1.38e-05" iyy="0.006104" iyz="-7.99e-06" izz="0.01117"/>
     </inertial>
+    <visual>
+      <origin xyz="0.02 0.0 -0.15" rpy="0.0 0.0 0.0"/>
+      <geometry><box size="0.16 0.2 0.3"/></geometry>
+      <material name="g1_white"/>
+    </visual>
     <collision>
       <origin xyz="0.02 0.0 -0.15" rpy="0.0 0.0 0.0"/>
       <geometry><box size="0.16 0.2 0.3"/></geometry>
@@ -61,6 +90,11 @@
       <inertia ixx="0.01655" ixy="0.000274" ixz="0.00103" iyy="0.04454" iyz="-0.000237" izz="0.0402"/>
     </inertial>
     <!-- upper torso: x forward, y down, z left in this frame -->
+    <visual>
+      <origin xyz="0.0 -0.16 0.0" rpy="0.0 0.0 0.0"/>
+      <geometry><box size="0.16 0.28 0.26"/></geometry>
+      <material name="g1_white"/>
+    </visual>
     <collision>
       <origin xyz="0.0 -0.16 0.0" rpy="0.0 0.0 0.0"/>
       <geometry><box size="0.16 0.28 0.26"/></geometry>
@@ -79,11 +113,29 @@
       <mass value="0.70706"/>
       <inertia ixx="0.002054" ixy="0.000348" ixz="-2.14e-06" iyy="0.002004" iyz="5.16e-08" izz="0.00185"/>
     </inertial>
+    <visual>
+      <origin xyz="0.03 0.03 0.0" rpy="0.0 0.0 0.0"/>
+      <geometry><sphere radius="0.09"/></geometry>
+      <material name="g1_black"/>
+    </visual>
     <collision>
       <origin xyz="0.03 0.03 0.0" rpy="0.0 0.0 0.0"/>
       <geometry><sphere radius="0.09"/></geometry>
     </collision>
   </link>
+  <!-- Head camera (urdf/cameras.toml "head"): on the face, 5 mm in front of the head shell's sphere. -->
+  <link name="head_camera_link"/>
+  <link name="head_camera_optical_frame"/>
+  <joint name="head_camera_joint" type="fixed">
+    <parent link="head_pitch_link"/>
+    <child link="head_camera_link"/>
+    <origin xyz="0.125 0.03 0.0" rpy="1.570798 -0.000002 0.917006"/>
+  </joint>
+  <joint name="head_camera_optical_joint" type="fixed">
+    <parent link="head_camera_link"/>
+    <child link="head_camera_optical_frame"/>
+    <origin xyz="0 0 0" rpy="-1.5707963267948966 0 -1.5707963267948966"/>
+  </joint>
   <!-- arm_base_link: the shoulder bar both arms hang from (published: no inertial, a pure frame). -->
   <link name="arm_base_link"/>
 
@@ -127,6 +179,11 @@
       <mass value="0.6"/>
       <inertia ixx="0.000388456" ixy="1.94707e-06" ixz="3.87818e-06" iyy="0.000383668" iyz="-1.0677e-05" izz="0.000513739"/>
     </inertial>
+    <visual>
+      <origin xyz="0.0 0.0 0.05" rpy="0.0 0.0 0.0"/>
+      <geometry><cylinder radius="0.05" length="0.1"/></geometry>
+      <material name="g1_grey"/>
+    </visual>
     <collision>
       <origin xyz="0.0 0.0 0.05" rpy="0.0 0.0 0.0"/>
       <geometry><cylinder radius="0.05" length="0.1"/></geometry>
@@ -139,6 +196,11 @@
       <mass value="1.4"/>
       <inertia ixx="0.00213857" ixy="-6.83549e-06" ixz="-5.2188e-06" iyy="0.00187338" iyz="3.46029e-06" izz="0.000894854"/>
     </inertial>
+    <visual>
+      <origin xyz="0.0 0.0 -0.02" rpy="0.0 0.0 0.0"/>
+      <geometry><cylinder radius="0.05" length="0.1"/></geometry>
+      <material name="g1_white"/>
+    </visual>
     <collision>
       <origin xyz="0.0 0.0 -0.02" rpy="0.0 0.0 0.0"/>
       <geometry><cylinder radius="0.05" length="0.1"/></geometry>
@@ -151,6 +213,11 @@
       <mass value="1.3"/>
       <inertia ixx="0.0017034" ixy="1.47593e-05" ixz="7.76967e-06" iyy="0.00123285" iyz="-6.42792e-05" izz="0.00180325"/>
     </inertial>
+    <visual>
+      <origin xyz="0.0 -0.14 0.0" rpy="1.5707963267948966 0.0 0.0"/>
+      <geometry><cylinder radius="0.045" length="0.22"/></geometry>
+      <material name="g1_white"/>
+    </visual>
     <collision>
       <origin xyz="0.0 -0.14 0.0" rpy="1.5707963267948966 0.0 0.0"/>
       <geometry><cylinder radius="0.045" length="0.22"/></geometry>
@@ -163,6 +230,11 @@
       <mass value="1.1"/>
       <inertia ixx="0.00298302" ixy="-1.5249e-06" ixz="-2.98302e-05" iyy="0.00316111" iyz="6.34448e-05" izz="0.000837249"/>
     </inertial>
+    <visual>
+      <origin xyz="0.0 0.0 -0.05" rpy="0.0 0.0 0.0"/>
+      <geometry><cylinder radius="0.045" length="0.1"/></geometry>
+      <material name="g1_grey"/>
+    </visual>
     <collision>
       <origin xyz="0.0 0.0 -0.05" rpy="0.0 0.0 0.0"/>
       <geometry><cylinder radius="0.045" length="0.1"/></geometry>
@@ -175,6 +247,11 @@
       <mass value="0.9"/>
       <inertia ixx="0.000959196" ixy="1.49383e-06" ixz="1.90005e-07" iyy="0.000617515" iyz="-3.66906e-06" izz="0.0010234"/>
     </inertial>
+    <visual>
+      <origin xyz="0.0 -0.09 0.0" rpy="1.5707963267948966 0.0 0.0"/>
+      <geometry><cylinder radius="0.04" length="0.14"/></geometry>
+      <material name="g1_white"/>
+    </visual>
     <collision>
       <origin xyz="0.0 -0.09 0.0" rpy="1.5707963267948966 0.0 0.0"/>
       <geometry><cylinder radius="0.04" length="0.14"/></geometry>
@@ -187,6 +264,11 @@
       <mass value="0.6"/>
       <inertia ixx="0.000561359" ixy="-1.57285e-08" ixz="-4.63026e-08" iyy="0.000687617" iyz="-2.88794e-05" izz="0.000311946"/>
     </inertial>
+    <visual>
+      <origin xyz="0.0 0.0 -0.025" rpy="0.0 0.0 0.0"/>
+      <geometry><cylinder radius="0.038" length="0.07"/></geometry>
+      <material name="g1_grey"/>
+    </visual>
     <collision>
       <origin xyz="0.0 0.0 -0.025" rpy="0.0 0.0 0.0"/>
       <geometry><cylinder radius="0.038" length="0.07"/></geometry>
@@ -199,6 +281,11 @@
       <mass value="0.6"/>
       <inertia ixx="0.000708042" ixy="-2.72584e-09" ixz="2.25276e-07" iyy="0.000325749" iyz="-4.5731e-05" izz="0.000731021"/>
     </inertial>
+    <visual>
+      <origin xyz="0.0 -0.09 0.0" rpy="1.5707963267948966 0.0 0.0"/>
+      <geometry><cylinder radius="0.035" length="0.12"/></geometry>
+      <material name="g1_white"/>
+    </visual>
     <collision>
       <origin xyz="0.0 -0.09 0.0" rpy="1.5707963267948966 0.0 0.0"/>
       <geometry><cylinder radius="0.035" length="0.12"/></geometry>
@@ -211,6 +298,11 @@
       <mass value="0.2"/>
       <inertia ixx="5.97921e-05" ixy="1.13024e-07" ixz="-1.06853e-08" iyy="5.90451e-05" iyz="3.67002e-07" izz="9.27249e-05"/>
     </inertial>
+    <visual>
+      <origin xyz="0.0 0.0 -0.015" rpy="0.0 0.0 0.0"/>
+      <geometry><cylinder radius="0.035" length="0.03"/></geometry>
+      <material name="g1_grey"/>
+    </visual>
     <collision>
       <origin xyz="0.0 0.0 -0.015" rpy="0.0 0.0 0.0"/>
       <geometry><cylinder radius="0.035" length="0.03"/></geometry>
@@ -280,6 +372,11 @@
       <mass value="0.25"/>
       <inertia ixx="0.000113411" ixy="0" ixz="0" iyy="0.000113411" iyz="0" izz="0.000175781"/>
     </inertial>
+    <visual>
+      <origin xyz="0.0 0.0 -0.0175" rpy="0.0 0.0 0.0"/>
+      <geometry><cylinder radius="0.0375" length="0.035"/></geometry>
+      <material name="g1_black"/>
+    </visual>
     <collision>
       <origin xyz="0.0 0.0 -0.0175" rpy="0.0 0.0 0.0"/>
       <geometry><cylinder radius="0.0375" length="0.035"/></geometry>
@@ -298,6 +395,11 @@
       <mass value="0.06"/>
       <inertia ixx="2.14138e-05" ixy="0" ixz="0" iyy="2.14138e-05" iyz="0" izz="4.21875e-05"/>
     </inertial>
+    <visual>
+      <origin xyz="0.0 0.0 -0.004" rpy="0.0 0.0 0.0"/>
+      <geometry><cylinder radius="0.0375" length="0.008"/></geometry>
+      <material name="aluminium"/>
+    </visual>
     <collision>
       <origin xyz="0.0 0.0 -0.004" rpy="0.0 0.0 0.0"/>
       <geometry><cylinder radius="0.0375" length="0.008"/></geometry>
@@ -307,6 +409,25 @@
     <parent link="right_ft_sensor_link"/>
     <child link="right_tool_mount_link"/>
     <origin xyz="0.0 0.0 0.008" rpy="0.0 0.0 0.5236"/>
+  </joint>
+  <!-- Wrist camera (urdf/cameras.toml "wrist_right"): a 40 x 24 x 20 mm housing behind the lens on link 7. -->
+  <link name="right_wrist_camera_link">
+    <visual>
+      <origin xyz="-0.012 0 0" rpy="0 0 0"/>
+      <geometry><box size="0.024 0.04 0.02"/></geometry>
+      <material name="camera_black"/>
+    </visual>
+  </link>
+  <link name="right_wrist_camera_optical_frame"/>
+  <joint name="right_wrist_camera_joint" type="fixed">
+    <parent link="arm_right_link7"/>
+    <child link="right_wrist_camera_link"/>
+    <origin xyz="-0.035000 0.060622 0.100000" rpy="0.000000 -1.234122 -1.047196"/>
+  </joint>
+  <joint name="right_wrist_camera_optical_joint" type="fixed">
+    <parent link="right_wrist_camera_link"/>
+    <child link="right_wrist_camera_optical_frame"/>
+    <origin xyz="0 0 0" rpy="-1.5707963267948966 0 -1.5707963267948966"/>
   </joint>
 
   <!-- ===================== left arm ===================== -->
@@ -319,6 +440,11 @@
       <mass value="0.6"/>
       <inertia ixx="0.000388456" ixy="1.94707e-06" ixz="-3.87818e-06" iyy="0.000383668" iyz="1.0677e-05" izz="0.000513739"/>
     </inertial>
+    <visual>
+      <origin xyz="0.0 0.0 0.05" rpy="0.0 0.0 0.0"/>
+      <geometry><cylinder radius="0.05" length="0.1"/></geometry>
+      <material name="g1_grey"/>
+    </visual>
     <collision>
       <origin xyz="0.0 0.0 0.05" rpy="0.0 0.0 0.0"/>
       <geometry><cylinder radius="0.05" length="0.1"/></geometry>
@@ -331,6 +457,11 @@
       <mass value="1.4"/>
       <inertia ixx="0.00213857" ixy="1.89749e-05" ixz="1.73298e-05" iyy="0.00186515" iyz="3.46029e-06" izz="0.000903363"/>
     </inertial>
+    <visual>
+      <origin xyz="0.0 0.0 -0.02" rpy="0.0 0.0 0.0"/>
+      <geometry><cylinder radius="0.05" length="0.1"/></geometry>
+      <material name="g1_white"/>
+    </visual>
     <collision>
       <origin xyz="0.0 0.0 -0.02" rpy="0.0 0.0 0.0"/>
       <geometry><cylinder radius="0.05" length="0.1"/></geometry>
@@ -343,6 +474,11 @@
       <mass value="1.3"/>
       <inertia ixx="0.00184746" ixy="1.04292e-06" ixz="-1.03168e-05" iyy="0.00122171" iyz="-7.08401e-05" izz="0.00204003"/>
     </inertial>
+    <visual>
+      <origin xyz="0.0 -0.14 0.0" rpy="1.5707963267948966 0.0 0.0"/>
+      <geometry><cylinder radius="0.045" length="0.22"/></geometry>
+      <material name="g1_white"/>
+    </visual>
     <collision>
       <origin xyz="0.0 -0.14 0.0" rpy="1.5707963267948966 0.0 0.0"/>
       <geometry><cylinder radius="0.045" length="0.22"/></geometry>
@@ -355,6 +491,11 @@
       <mass value="1.1"/>
       <inertia ixx="0.00286291" ixy="6.90441e-06" ixz="3.14436e-05" iyy="0.00313777" iyz="5.36521e-05" izz="0.000738596"/>
     </inertial>
+    <visual>
+      <origin xyz="0.0 0.0 -0.05" rpy="0.0 0.0 0.0"/>
+      <geometry><cylinder radius="0.045" length="0.1"/></geometry>
+      <material name="g1_grey"/>
+    </visual>
     <collision>
       <origin xyz="0.0 0.0 -0.05" rpy="0.0 0.0 0.0"/>
       <geometry><cylinder radius="0.045" length="0.1"/></geometry>
@@ -367,6 +508,11 @@
       <mass value="0.9"/>
       <inertia ixx="0.000959196" ixy="1.52659e-06" ixz="2.04419e-07" iyy="0.000617515" iyz="-3.6363e-06" izz="0.0010234"/>
     </inertial>
+    <visual>
+      <origin xyz="0.0 -0.09 0.0" rpy="1.5707963267948966 0.0 0.0"/>
+      <geometry><cylinder radius="0.04" length="0.14"/></geometry>
+      <material name="g1_white"/>
+    </visual>
     <collision>
       <origin xyz="0.0 -0.09 0.0" rpy="1.5707963267948966 0.0 0.0"/>
       <geometry><cylinder radius="0.04" length="0.14"/></geometry>
@@ -379,6 +525,11 @@
       <mass value="0.6"/>
       <inertia ixx="0.000561359" ixy="-3.22209e-09" ixz="-4.84506e-08" iyy="0.000687617" iyz="-2.88794e-05" izz="0.000311946"/>
     </inertial>
+    <visual>
+      <origin xyz="0.0 0.0 -0.025" rpy="0.0 0.0 0.0"/>
+      <geometry><cylinder radius="0.038" length="0.07"/></geometry>
+      <material name="g1_grey"/>
+    </visual>
     <collision>
       <origin xyz="0.0 0.0 -0.025" rpy="0.0 0.0 0.0"/>
       <geometry><cylinder radius="0.038" length="0.07"/></geometry>
@@ -391,6 +542,11 @@
       <mass value="0.6"/>
       <inertia ixx="0.000708042" ixy="-6.60059e-09" ixz="2.25276e-07" iyy="0.000325749" iyz="-4.5731e-05" izz="0.000731021"/>
     </inertial>
+    <visual>
+      <origin xyz="0.0 -0.09 0.0" rpy="1.5707963267948966 0.0 0.0"/>
+      <geometry><cylinder radius="0.035" length="0.12"/></geometry>
+      <material name="g1_white"/>
+    </visual>
     <collision>
       <origin xyz="0.0 -0.09 0.0" rpy="1.5707963267948966 0.0 0.0"/>
       <geometry><cylinder radius="0.035" length="0.12"/></geometry>
@@ -403,6 +559,11 @@
       <mass value="0.2"/>
       <inertia ixx="5.97921e-05" ixy="1.13024e-07" ixz="-1.05229e-08" iyy="5.90451e-05" iyz="3.67002e-07" izz="9.27249e-05"/>
     </inertial>
+    <visual>
+      <origin xyz="0.0 0.0 -0.015" rpy="0.0 0.0 0.0"/>
+      <geometry><cylinder radius="0.035" length="0.03"/></geometry>
+      <material name="g1_grey"/>
+    </visual>
     <collision>
       <origin xyz="0.0 0.0 -0.015" rpy="0.0 0.0 0.0"/>
       <geometry><cylinder radius="0.035" length="0.03"/></geometry>
@@ -472,6 +633,11 @@
       <mass value="0.25"/>
       <inertia ixx="0.000113411" ixy="0" ixz="0" iyy="0.000113411" iyz="0" izz="0.000175781"/>
     </inertial>
+    <visual>
+      <origin xyz="0.0 0.0 -0.0175" rpy="0.0 0.0 0.0"/>
+      <geometry><cylinder radius="0.0375" length="0.035"/></geometry>
+      <material name="g1_black"/>
+    </visual>
     <collision>
       <origin xyz="0.0 0.0 -0.0175" rpy="0.0 0.0 0.0"/>
       <geometry><cylinder radius="0.0375" length="0.035"/></geometry>
@@ -490,6 +656,11 @@
       <mass value="0.06"/>
       <inertia ixx="2.14138e-05" ixy="0" ixz="0" iyy="2.14138e-05" iyz="0" izz="4.21875e-05"/>
     </inertial>
+    <visual>
+      <origin xyz="0.0 0.0 -0.004" rpy="0.0 0.0 0.0"/>
+      <geometry><cylinder radius="0.0375" length="0.008"/></geometry>
+      <material name="aluminium"/>
+    </visual>
     <collision>
       <origin xyz="0.0 0.0 -0.004" rpy="0.0 0.0 0.0"/>
       <geometry><cylinder radius="0.0375" length="0.008"/></geometry>
@@ -499,5 +670,24 @@
     <parent link="left_ft_sensor_link"/>
     <child link="left_tool_mount_link"/>
     <origin xyz="0.0 0.0 0.008" rpy="0.0 0.0 -0.5236"/>
+  </joint>
+  <!-- Wrist camera (urdf/cameras.toml "wrist_left"): a 40 x 24 x 20 mm housing behind the lens on link 7. -->
+  <link name="left_wrist_camera_link">
+    <visual>
+      <origin xyz="-0.012 0 0" rpy="0 0 0"/>
+      <geometry><box size="0.024 0.04 0.02"/></geometry>
+      <material name="camera_black"/>
+    </visual>
+  </link>
+  <link name="left_wrist_camera_optical_frame"/>
+  <joint name="left_wrist_camera_joint" type="fixed">
+    <parent link="arm_left_link7"/>
+    <child link="left_wrist_camera_link"/>
+    <origin xyz="0.035000 0.060622 0.100000" rpy="0.000000 -1.234122 -2.094396"/>
+  </joint>
+  <joint name="left_wrist_camera_optical_joint" type="fixed">
+    <parent link="left_wrist_camera_link"/>
+    <child link="left_wrist_camera_optical_frame"/>
+    <origin xyz="0 0 0" rpy="-1.5707963267948966 0 -1.5707963267948966"/>
   </joint>
 </robot>

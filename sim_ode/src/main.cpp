@@ -10,10 +10,13 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <map>
 #include <memory>
 #include <string>
 
+#include "tao/sim/cameras.hpp"
 #include "tao/sim/runner.hpp"
+#include "tao_image_t.h"
 #include "tao_sim_episode_t.h"
 #include "tao_sim_truth_t.h"
 
@@ -46,10 +49,19 @@ void usage(FILE* out) {
                "  --rt-priority N       realtime: SCHED_FIFO priority and mlockall, 0 = don't ask (default 70,\n"
                "                        below the firmware's 80); without the privilege it says so and runs\n"
                "  --log FILE            per-period CSV log (q, qd, tau, wrench read and true, faults; %%.17g)\n"
+               "  --cameras LIST        cameras rendered and published (tao.image_t): 'all' (default), 'off', or\n"
+               "                        names from the intrinsics file, e.g. head,wrist_right\n"
+               "  --camera-every N      render on cycles k %% N == 0 (default 33: the firmware's TAO_STATE cycles)\n"
+               "  --camera-size WxH     every camera at this size (default: the intrinsics file's, 96x96)\n"
+               "  --camera-msaa N       samples per pixel (default 4; 1 = none)\n"
+               "  --cameras-file FILE   intrinsics (default: the scene's render.cameras, else cameras.toml beside\n"
+               "                        the URDF)\n"
+               "  --gl-device D         EGL device: auto (a GPU if there is one, else llvmpipe), software, or N\n"
                "  --quiet               no progress lines on stderr\n"
                "  --help                this text\n"
                "\n"
-               "LCM channels: TAO_SIM_TRUTH (tao.sim_truth_t), TAO_SIM_EPISODE (tao.sim_episode_t).\n"
+               "LCM channels: TAO_SIM_TRUTH (tao.sim_truth_t), TAO_SIM_EPISODE (tao.sim_episode_t), the cameras'\n"
+               "TAO_CAMERA_HEAD, TAO_CAMERA_WRIST_RIGHT, TAO_CAMERA_WRIST_LEFT (tao.image_t).\n"
                "Exit status: 0 episode ended, 2 bad arguments or scene, 3 peer dead (lockstep), 4 bus error,\n"
                "5 stopped by a signal.\n",
                kDefaultLcm);
@@ -136,16 +148,54 @@ struct Publisher {
   }
 };
 
+// The cameras' images on LCM (tao.image_t), from the cameras' thread: its own LCM instance, so that publishing
+// never shares state with the physics thread's.
+struct ImagePublisher {
+  lcm_t* lcm = nullptr;
+  std::map<std::string, int64_t> seq;  // per channel; filled before the first image (no insertion later)
+
+  void publish(const tao::sim::Image& im) {
+    if (!lcm) return;
+    tao_image_t m{};
+    m.utime = im.utime;
+    m.cycle = im.cycle;
+    m.seq = seq[im.channel]++;
+    std::string camera = im.camera, encoding = "rgb8";
+    m.camera = camera.data();
+    m.width = im.width;
+    m.height = im.height;
+    m.encoding = encoding.data();
+    m.size = static_cast<int32_t>(im.rgb.size());
+    m.data = const_cast<uint8_t*>(im.rgb.data());
+    tao_image_t_publish(lcm, im.channel.c_str(), &m);
+  }
+};
+
+std::vector<std::string> split_list(const std::string& s) {
+  std::vector<std::string> out;
+  size_t a = 0;
+  while (a <= s.size()) {
+    const size_t b = s.find(',', a);
+    out.push_back(s.substr(a, b == std::string::npos ? std::string::npos : b - a));
+    if (b == std::string::npos) break;
+    a = b + 1;
+  }
+  return out;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
   std::string scene_path, can = "auto:vcan0", mode = "lockstep", lcm_url = kDefaultLcm, log_path;
+  std::string cameras = "all", camera_size, cameras_file, gl_device;
+  int camera_every = 33, camera_msaa = 4;
   uint64_t seed = 0;
   double duration = -1, lockstep_timeout_ms = -1;
   int64_t max_cycles = 0;
   int truth_every = 1, max_timeouts = 3, rt_priority = 70;
   bool quiet = false;
-  enum { O_SCENE = 256, O_SEED, O_CAN, O_MODE, O_DUR, O_MAXC, O_LTO, O_MAXT, O_LCM, O_TRUTH, O_LOG, O_QUIET, O_HELP, O_PRIO };
+  enum { O_SCENE = 256, O_SEED, O_CAN, O_MODE, O_DUR, O_MAXC, O_LTO, O_MAXT, O_LCM, O_TRUTH, O_LOG, O_QUIET, O_HELP, O_PRIO,
+         O_CAMS, O_CEVERY, O_CSIZE, O_CMSAA, O_CFILE, O_GLDEV };
   static const option opts[] = {{"scene", required_argument, nullptr, O_SCENE},
                                 {"seed", required_argument, nullptr, O_SEED},
                                 {"can", required_argument, nullptr, O_CAN},
@@ -158,6 +208,12 @@ int main(int argc, char** argv) {
                                 {"truth-every", required_argument, nullptr, O_TRUTH},
                                 {"rt-priority", required_argument, nullptr, O_PRIO},
                                 {"log", required_argument, nullptr, O_LOG},
+                                {"cameras", required_argument, nullptr, O_CAMS},
+                                {"camera-every", required_argument, nullptr, O_CEVERY},
+                                {"camera-size", required_argument, nullptr, O_CSIZE},
+                                {"camera-msaa", required_argument, nullptr, O_CMSAA},
+                                {"cameras-file", required_argument, nullptr, O_CFILE},
+                                {"gl-device", required_argument, nullptr, O_GLDEV},
                                 {"quiet", no_argument, nullptr, O_QUIET},
                                 {"help", no_argument, nullptr, O_HELP},
                                 {nullptr, 0, nullptr, 0}};
@@ -185,6 +241,12 @@ int main(int argc, char** argv) {
       case O_TRUTH: truth_every = static_cast<int>(number(optarg, "--truth-every", 0, 1e9)); break;
       case O_PRIO: rt_priority = static_cast<int>(number(optarg, "--rt-priority", 0, 99)); break;
       case O_LOG: log_path = optarg; break;
+      case O_CAMS: cameras = optarg; break;
+      case O_CEVERY: camera_every = static_cast<int>(number(optarg, "--camera-every", 1, 1e6)); break;
+      case O_CSIZE: camera_size = optarg; break;
+      case O_CMSAA: camera_msaa = static_cast<int>(number(optarg, "--camera-msaa", 1, 64)); break;
+      case O_CFILE: cameras_file = optarg; break;
+      case O_GLDEV: gl_device = optarg; break;
       case O_QUIET: quiet = true; break;
       case O_HELP: usage(stdout); return 0;
       default: usage(stderr); return 2;
@@ -229,6 +291,50 @@ int main(int argc, char** argv) {
       return 4;
     }
   }
+  // The cameras: created before the real-time elevation below (their thread stays SCHED_OTHER).
+  std::unique_ptr<tao::sim::CameraRig> rig;
+  ImagePublisher images;
+  if (cameras != "off") {
+    tao::sim::CameraOptions co;
+    co.mode = mode == "lockstep" ? tao::sim::CameraOptions::Mode::kLockstep : tao::sim::CameraOptions::Mode::kRealtime;
+    co.every = camera_every;
+    co.msaa = camera_msaa;
+    co.device = gl_device;
+    if (cameras != "all") co.only = split_list(cameras);
+    if (!camera_size.empty() && (std::sscanf(camera_size.c_str(), "%dx%d", &co.width, &co.height) != 2 ||
+                                 co.width < 1 || co.height < 1 || co.width > 4096 || co.height > 4096)) {
+      std::fprintf(stderr, "tao_sim: bad --camera-size '%s' (WxH, 1..4096)\n", camera_size.c_str());
+      return 2;
+    }
+    std::vector<tao::sim::CameraSpec> specs;
+    const std::string file = cameras_file.empty() ? tao::sim::cameras_file(scene) : cameras_file;
+    rig = std::make_unique<tao::sim::CameraRig>();
+    if (!scene.has_robot) {
+      std::fprintf(stderr, "tao_sim: --cameras %s: the scene has no robot to carry them (use --cameras off)\n",
+                   cameras.c_str());
+      return 2;
+    }
+    if (!tao::sim::load_cameras(file, &specs, &err) || !rig->init(sim, specs, co, seed, &err)) {
+      std::fprintf(stderr, "tao_sim: cameras: %s\n", err.c_str());
+      return 2;
+    }
+    if (pub.lcm) {
+      images.lcm = lcm_create(lcm_url.c_str());
+      if (!images.lcm) {
+        std::fprintf(stderr, "tao_sim: cannot open LCM '%s' for the cameras\n", lcm_url.c_str());
+        return 4;
+      }
+      for (const auto& c : rig->cameras()) images.seq[c.channel] = 0;
+    }
+    rig->set_sink([&images](const tao::sim::Image& im) { images.publish(im); });
+    if (!quiet) {
+      std::string names;
+      for (const auto& c : rig->cameras())
+        names += (names.empty() ? "" : ", ") + c.name + " " + std::to_string(c.width) + "x" + std::to_string(c.height);
+      std::fprintf(stderr, "[tao_sim] cameras %s every %d periods: %s\n", names.c_str(), camera_every,
+                   rig->renderer().c_str());
+    }
+  }
   std::unique_ptr<FILE, int (*)(FILE*)> log(nullptr, &std::fclose);
   if (!log_path.empty()) {
     log.reset(std::fopen(log_path.c_str(), "w"));
@@ -254,6 +360,7 @@ int main(int argc, char** argv) {
   ro.stop = &g_stop;
   tao::sim::RunHooks hooks;
   hooks.on_cycle = [&](const tao::sim::Sim& s) {
+    if (rig) rig->on_period(s);  // the state after this period, the one the next JOINT_STATE carries
     pub.truth(s);
     if (log) {
       FILE* f = log.get();
@@ -287,15 +394,26 @@ int main(int argc, char** argv) {
   if (!quiet)
     std::fprintf(stderr, "[tao_sim] scene %s, seed %" PRIu64 ", %s%s, bus %s, LCM %s\n", scene.name.c_str(), seed,
                  mode.c_str(), rt.c_str(), bus.describe().c_str(), lcm_url.c_str());
+  if (rig) rig->on_period(sim);  // cycle 0: the initial state
   const tao::sim::RunResult r = tao::sim::run_episode(sim, bus, ro, hooks);
+  std::string camera_line;
+  if (rig) {
+    rig->flush();
+    const tao::sim::CameraStats cs = rig->stats();
+    camera_line = ", camera frames " + std::to_string(cs.frames) + " of " + std::to_string(cs.ticks) + " (dropped " +
+                  std::to_string(cs.dropped) + ")";
+    if (cs.bad_appearance) camera_line += ", task textures refused " + std::to_string(cs.bad_appearance);
+  }
   const auto& n = bus.counters();
   std::fprintf(stderr,
                "[tao_sim] %s after %" PRId64 " periods (%.3f s wall, %.1fx real time); commands ok %" PRIu64
                ", stale %" PRIu64 ", missed %" PRIu64 ", rejected frames %" PRIu64 ", lockstep timeouts %" PRIu64
-               ", deadline misses %" PRIu64 ", faults %s, contact points dropped %" PRIu64 "\n",
+               ", deadline misses %" PRIu64 ", faults %s, contact points dropped %" PRIu64 "%s\n",
                r.reason.c_str(), r.cycles, r.wall_s, r.wall_s > 0 ? sim.time_s() / r.wall_s : 0.0, n.cmd_ok, n.cmd_stale,
                sim.commands_missed_total(), n.frames_bad, r.lockstep_timeouts, r.deadline_misses,
-               tao::sim::fault_names(sim.faults()).c_str(), sim.contacts_dropped_total());
+               tao::sim::fault_names(sim.faults()).c_str(), sim.contacts_dropped_total(), camera_line.c_str());
+  rig.reset();  // its thread ends before the LCM it publishes on
+  if (images.lcm) lcm_destroy(images.lcm);
   if (pub.lcm) lcm_destroy(pub.lcm);
   return static_cast<int>(r.exit);
 }

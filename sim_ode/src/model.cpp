@@ -24,6 +24,41 @@ bool fail(std::string* err, const std::string& msg) {
   return false;
 }
 
+// A URDF <visual> as plain data; a mesh's file name relative to the URDF's folder (or file://) made absolute.
+Visual visual_from_urdf(const urdf::Visual& v, const std::string& urdf_dir) {
+  Visual out;
+  out.shape.T_link_shape = from_urdf(v.origin);
+  switch (v.geometry->type) {
+    case urdf::Geometry::BOX: {
+      const auto& b = static_cast<const urdf::Box&>(*v.geometry);
+      out.shape.type = ShapeType::kBox;
+      out.shape.size = Eigen::Vector3d(b.dim.x, b.dim.y, b.dim.z);
+      break;
+    }
+    case urdf::Geometry::SPHERE:
+      out.shape.type = ShapeType::kSphere;
+      out.shape.size.x() = static_cast<const urdf::Sphere&>(*v.geometry).radius;
+      break;
+    case urdf::Geometry::CYLINDER: {
+      const auto& c = static_cast<const urdf::Cylinder&>(*v.geometry);
+      out.shape.type = ShapeType::kCylinder;
+      out.shape.size = Eigen::Vector3d(c.radius, c.length, 0);
+      break;
+    }
+    case urdf::Geometry::MESH: {
+      const auto& m = static_cast<const urdf::Mesh&>(*v.geometry);
+      std::string f = m.filename;
+      if (f.rfind("file://", 0) == 0) f = f.substr(7);
+      out.mesh = (f.empty() || f[0] == '/' || f.find("://") != std::string::npos) ? f : urdf_dir + "/" + f;
+      out.mesh_scale = Eigen::Vector3d(m.scale.x, m.scale.y, m.scale.z);
+      break;
+    }
+  }
+  if (v.material && v.material->color.a > 0)
+    out.rgb = Eigen::Vector3d(v.material->color.r, v.material->color.g, v.material->color.b);
+  return out;
+}
+
 // Pose of a joint's child frame in its parent for joint value q.
 Pose joint_transform(const Tree::Joint& j, double q) {
   Pose T = j.origin;
@@ -101,6 +136,8 @@ bool Tree::load(const std::string& urdf_path, std::string* err) {
   urdf::ModelInterfaceSharedPtr m = urdf::parseURDF(ss.str());
   if (!m || !m->getRoot()) return fail(err, "URDF '" + urdf_path + "' does not parse");
   *this = Tree{};
+  const size_t slash = urdf_path.find_last_of('/');
+  const std::string urdf_dir = slash == std::string::npos ? "." : urdf_path.substr(0, slash);
   // Depth-first from the root, children in the parser's (name-sorted, hence stable) order.
   std::function<void(const urdf::LinkConstSharedPtr&, int)> add = [&](const urdf::LinkConstSharedPtr& l, int pj) {
     Link link;
@@ -144,6 +181,8 @@ bool Tree::load(const std::string& urdf_path, std::string* err) {
       }
       link.shapes.push_back(s);
     }
+    for (const auto& v : l->visual_array)
+      if (v && v->geometry) link.visuals.push_back(visual_from_urdf(*v, urdf_dir));
     const int li = static_cast<int>(links.size());
     links.push_back(link);
     if (pj >= 0) joints[static_cast<size_t>(pj)].child = li;

@@ -112,6 +112,60 @@ std::string resolve(const fs::path& base, const std::string& p) {
   return (q.is_absolute() ? q : (base / q)).lexically_normal().string();
 }
 
+// The cameras' part of a scene: [render] and [[light]] (scene.hpp RenderSpec, LightSpec).
+void read_render(const toml::table& root, const fs::path& base, Reader* rd, RenderSpec* out) {
+  Reader& r = *rd;
+  if (const toml::table* t = r.table(root, "", "render")) {
+    r.keys(*t, "render", {"cameras", "background", "floor", "floor_z", "floor_colour", "default_colour"});
+    r.str(*t, "render", "cameras", &out->cameras);
+    out->cameras = resolve(base, out->cameras);
+    r.vec3(*t, "render", "background", &out->background, 0.0, 1.0);
+    r.boolean(*t, "render", "floor", &out->floor);
+    r.num(*t, "render", "floor_z", &out->floor_z, -100.0, 100.0);
+    r.vec3(*t, "render", "floor_colour", &out->floor_colour, 0.0, 1.0);
+    r.vec3(*t, "render", "default_colour", &out->default_colour, 0.0, 1.0);
+  }
+  const toml::node* n = root.get("light");
+  if (!n) return;
+  const toml::array* a = n->as_array();
+  if (!a) return r.error("light", "expected [[light]] tables, got " + st::type_name(*n));
+  if (a->size() > 4) r.error("light", std::to_string(a->size()) + " lights: the renderer takes at most 4");
+  for (size_t i = 0; i < a->size(); ++i) {
+    const std::string w = "light[" + std::to_string(i) + "]";
+    const toml::table* t = r.table(*a, w, i);
+    if (!t) continue;
+    LightSpec l;
+    r.keys(*t, w, {"kind", "direction", "xyz", "colour", "diffuse", "ambient", "specular", "flicker_hz", "flicker_depth"});
+    static const char* const kKinds[] = {"directional", "point"};
+    int kind = 0;
+    r.choice(*t, w, "kind", kKinds, &kind);
+    l.point = kind == 1;
+    r.vec3(*t, w, "direction", &l.direction, -1e3, 1e3);
+    r.vec3(*t, w, "xyz", &l.xyz, -1e3, 1e3);
+    r.vec3(*t, w, "colour", &l.colour, 0.0, 1.0);
+    r.num(*t, w, "diffuse", &l.diffuse, 0.0, 10.0);
+    r.num(*t, w, "ambient", &l.ambient, 0.0, 10.0);
+    r.num(*t, w, "specular", &l.specular, 0.0, 10.0);
+    // A number (fixed) or [lo, hi] (drawn by the seed).
+    auto range = [&](const char* key, double* lohi, double hi) {
+      const toml::node* v = t->get(key);
+      if (!v) return;
+      if (v->is_array()) {
+        r.vec(*t, w, key, lohi, 2, 0.0, hi);
+      } else {
+        r.num(*t, w, key, &lohi[0], 0.0, hi);
+        lohi[1] = lohi[0];
+      }
+      if (lohi[0] > lohi[1]) r.error(w + "." + key, "range [lo, hi] with lo > hi");
+    };
+    range("flicker_hz", l.flicker_hz, 1000.0);
+    range("flicker_depth", l.flicker_depth, 1.0);
+    if (!l.point && l.direction.norm() < 1e-9) r.error(w + ".direction", "must not be zero");
+    if (l.direction.norm() > 0) l.direction.normalize();
+    out->lights.push_back(l);
+  }
+}
+
 }  // namespace
 
 bool load_scene(const std::string& path, SceneSpec* out, std::string* err) {
@@ -127,7 +181,7 @@ bool load_scene_text(const std::string& text, const std::string& path, SceneSpec
   sc.path = path;
   const fs::path base = fs::path(path).parent_path();
   r.keys(root, "", {"scene", "physics", "robot", "servo", "ft_sensor", "material", "material_pair", "object",
-                    "perturbation", "task", "episode"});
+                    "perturbation", "task", "episode", "render", "light"});
   if (const toml::table* t = r.table(root, "", "scene")) {
     r.keys(*t, "scene", {"name"});
     r.str(*t, "scene", "name", &sc.name);
@@ -212,8 +266,13 @@ bool load_scene_text(const std::string& text, const std::string& path, SceneSpec
   };
   each("material", [&](const toml::table& t, const std::string& w) {
     Material m;
-    r.keys(t, w, {"name", "stiffness", "damping", "mu"});
+    r.keys(t, w, {"name", "stiffness", "damping", "mu", "colour"});
     r.str(t, w, "name", &m.name);
+    if (t.contains("colour")) {
+      Eigen::Vector3d c(-1, -1, -1);
+      r.vec3(t, w, "colour", &c, 0.0, 1.0);
+      sc.render.material_colour[m.name] = c;
+    }
     r.num(t, w, "stiffness", &m.stiffness, 1.0, 1e12);
     r.num(t, w, "damping", &m.damping, 1e-6, 1e9);
     r.num(t, w, "mu", &m.mu, 0.0, 10.0);
@@ -230,8 +289,9 @@ bool load_scene_text(const std::string& text, const std::string& path, SceneSpec
   });
   each("object", [&](const toml::table& t, const std::string& w) {
     ObjectSpec o;
-    r.keys(t, w, {"name", "kind", "size", "xyz", "rpy", "fixed", "mass", "material", "head_size", "head_mass",
+    r.keys(t, w, {"name", "kind", "size", "xyz", "rpy", "fixed", "mass", "material", "colour", "head_size", "head_mass",
                   "spring_k", "spring_c", "preload", "travel_max", "dispense_travel", "force_limit"});
+    r.vec3(t, w, "colour", &o.colour, 0.0, 1.0);
     r.str(t, w, "name", &o.name);
     static const char* const kKinds[] = {"box", "sphere", "cylinder", "plane", "pump"};  // ObjectKind's order
     int kind = static_cast<int>(o.kind);
@@ -294,6 +354,7 @@ bool load_scene_text(const std::string& text, const std::string& path, SceneSpec
       else if (++pumps > 1) r.error("object[" + std::to_string(i) + "].kind", "the pump task runs one pump");
     }
   if (sc.task.name == "pump" && pumps == 0) r.error("task.name", "the pump task needs an object of kind \"pump\"");
+  read_render(root, base, &r, &sc.render);
   if (const toml::table* t = r.table(root, "", "episode")) {
     r.keys(*t, "episode", {"duration_s", "end_on_outcome", "cmd_timeout_cycles", "lockstep_timeout_s"});
     r.num(*t, "episode", "duration_s", &sc.duration_s, 0.0, 1e6);

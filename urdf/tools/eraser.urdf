@@ -8,6 +8,7 @@
     0.08 kg at (0, 0, 0.03): stem, cylinder r 0.015 m x 0.06 m
     0.12 kg at (0, 0, 0.075): eraser block with felt pad, box 0.15 x 0.05 x 0.03 m
   TCP: centre of the felt face, 0.09 m from the mount, its normal along +z
+  Visual (the cameras): black stem, blue block, grey felt (the block's last 10 mm).
 -->
 <robot name="tool_eraser">
   <link name="tool_mount_link"/>
@@ -17,6 +18,21 @@
       <mass value="0.2"/>
       <inertia ixx="0.0001597" ixy="0" ixz="0" iyy="0.0003597" iyz="0" izz="0.000259"/>
     </inertial>
+    <visual>
+      <origin xyz="0 0 0.03" rpy="0 0 0"/>
+      <geometry><cylinder radius="0.015" length="0.06"/></geometry>
+      <material name="eraser_stem_black"><color rgba="0.08 0.08 0.09 1"/></material>
+    </visual>
+    <visual>
+      <origin xyz="0 0 0.07" rpy="0 0 0"/>
+      <geometry><box size="0.15 0.05 0.02"/></geometry>
+      <material name="eraser_body_blue"><color rgba="0.12 0.30 0.70 1"/></material>
+    </visual>
+    <visual>
+      <origin xyz="0 0 0.085" rpy="0 0 0"/>
+      <geometry><box size="0.15 0.05 0.01"/></geometry>
+      <material name="eraser_felt_grey"><color rgba="0.30 0.30 0.30 1"/></material>
+    </visual>
     <collision>
       <origin xyz="0 0 0.03" rpy="0 0 0"/>
       <geometry><cylinder radius="0.015" length="0.06"/></geometry>

@@ -8,6 +8,7 @@
     0.13 kg at (0, 0, 0.055): holder and handle, cylinder r 0.014 m x 0.11 m
     0.09 kg at (0, 0, 0.185): steel blade, box 0.04 x 0.002 x 0.15 m
   TCP: middle of the cutting edge (blade face x = +0.02 m), 0.185 m from the mount; the knife cuts along +x
+  Visual (the cameras): black handle, steel blade.
 -->
 <robot name="tool_knife">
   <link name="tool_mount_link"/>
@@ -17,6 +18,16 @@
       <mass value="0.22"/>
       <inertia ixx="0.00120501" ixy="0" ixz="0" iyy="0.00121698" iyz="0" izz="2.477e-05"/>
     </inertial>
+    <visual>
+      <origin xyz="0 0 0.055" rpy="0 0 0"/>
+      <geometry><cylinder radius="0.014" length="0.11"/></geometry>
+      <material name="knife_handle_black"><color rgba="0.08 0.08 0.09 1"/></material>
+    </visual>
+    <visual>
+      <origin xyz="0 0 0.185" rpy="0 0 0"/>
+      <geometry><box size="0.04 0.002 0.15"/></geometry>
+      <material name="knife_blade_steel"><color rgba="0.78 0.80 0.82 1"/></material>
+    </visual>
     <collision>
       <origin xyz="0 0 0.055" rpy="0 0 0"/>
       <geometry><cylinder radius="0.014" length="0.11"/></geometry>

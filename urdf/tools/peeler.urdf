@@ -8,6 +8,7 @@
     0.12 kg at (0, 0, 0.06): holder and handle, cylinder r 0.015 m x 0.12 m
     0.03 kg at (0, 0, 0.135): steel blade frame, box 0.07 x 0.006 x 0.03 m
   TCP: middle of the blade edge, 0.15 m from the mount; the edge runs along x, the tool presses along +z
+  Visual (the cameras): orange printed holder, steel blade frame.
 -->
 <robot name="tool_peeler">
   <link name="tool_mount_link"/>
@@ -17,6 +18,16 @@
       <mass value="0.15"/>
       <inertia ixx="0.00028809" ixy="0" ixz="0" iyy="0.00030025" iyz="0" izz="2.584e-05"/>
     </inertial>
+    <visual>
+      <origin xyz="0 0 0.06" rpy="0 0 0"/>
+      <geometry><cylinder radius="0.015" length="0.12"/></geometry>
+      <material name="peeler_holder_orange"><color rgba="0.90 0.45 0.10 1"/></material>
+    </visual>
+    <visual>
+      <origin xyz="0 0 0.135" rpy="0 0 0"/>
+      <geometry><box size="0.07 0.006 0.03"/></geometry>
+      <material name="peeler_blade_steel"><color rgba="0.78 0.80 0.82 1"/></material>
+    </visual>
     <collision>
       <origin xyz="0 0 0.06" rpy="0 0 0"/>
       <geometry><cylinder radius="0.015" length="0.12"/></geometry>

@@ -38,6 +38,15 @@ struct Shape {
   Pose T_link_shape = Pose::Identity();
 };
 
+// What a link looks like (URDF <visual>): a primitive (`shape`) or a mesh file, and the material's colour.
+// Only the cameras use it (sim_ode/src/render); the physics never does.
+struct Visual {
+  Shape shape;                  // primitive type and size, and the visual's pose T_link_shape (meshes too)
+  std::string mesh;             // mesh file (absolute path; render/mesh.hpp says which formats), "" = primitive
+  Eigen::Vector3d mesh_scale = Eigen::Vector3d::Ones();
+  Eigen::Vector3d rgb{-1, -1, -1};  // the URDF material's colour [0..1]; negative: none given (the renderer's default)
+};
+
 enum class JointType { kFixed, kRevolute, kPrismatic };
 
 // A tree read from one URDF, optionally with a tool URDF grafted on. Plain data, independent of ODE.
@@ -46,7 +55,8 @@ struct Tree {
     std::string name;
     int parent_joint = -1;  // index into joints, -1 for the root
     Inertial inertial;      // in the link frame
-    std::vector<Shape> shapes;
+    std::vector<Shape> shapes;    // collision
+    std::vector<Visual> visuals;  // none: the renderer draws the collision shapes
   };
   struct Joint {
     std::string name;

@@ -49,6 +49,7 @@ struct ObjectSpec {
   bool fixed = true;             // static (no body) or free rigid body
   double mass = 0.0;             // [kg] (free bodies; uniform density inertia)
   std::string material = "default";
+  Eigen::Vector3d colour{-1, -1, -1};  // what the cameras see [0..1]; negative: the material's, else render.default_colour
   PumpSpec pump;                 // kPump: base box of `size` at `pose`, head on top, moving along the pose's -z
 };
 
@@ -64,6 +65,34 @@ struct PerturbationSpec {
 // The task the scene is (sim_ode/README.md "Tasks"): its process model and success criterion (tao/sim/task.hpp).
 struct TaskSpec {
   std::string name;              // "" = none (a physics scene: the episode ends at its duration); "pump"
+};
+
+// A light of the cameras' scene ([[light]]; sim_ode/README.md "Cameras"). Its intensity over time:
+// I(t) = I * f(t), f(t) = 1 - depth * (1 - cos(2 pi hz t + phase)) / 2 (between 1 and 1 - depth: a lamp that
+// dims by `depth` at `hz`, the paper's "flickering light"); hz and depth are each drawn uniformly from their
+// [lo, hi] range by the seed (lo == hi: fixed), the phase uniformly from [0, 2 pi) (render/lights.hpp: draw order).
+struct LightSpec {
+  bool point = false;                          // false: directional; true: a point light at `xyz` (no fall-off)
+  Eigen::Vector3d direction{0.3, 0.2, -1.0};   // directional: the direction the light travels (world), normalised
+  Eigen::Vector3d xyz{0.5, 0.0, 2.0};          // point: position [m], world
+  Eigen::Vector3d colour{1, 1, 1};             // [0..1]
+  double diffuse = 0.65;                       // Lambert term of this light [-]
+  double ambient = 0.25;                       // its share of the ambient light [-] (it flickers with the light)
+  double specular = 0.1;                       // Blinn-Phong highlight [-]
+  double flicker_hz[2] = {0, 0};               // [Hz] range; 0: steady
+  double flicker_depth[2] = {0, 0};            // [-] range in [0, 1]
+};
+
+// What the cameras see beyond the objects' colours ([render], [[light]]); only the renderer reads it.
+struct RenderSpec {
+  std::string cameras;                          // intrinsics file (absolute) or "": cameras.toml beside the URDF
+  Eigen::Vector3d background{0.62, 0.66, 0.70}; // clear colour [0..1]
+  bool floor = true;                            // a floor plane (visual only: the physics has none)
+  double floor_z = -0.225;                      // [m] world: the bottom of the G1's base
+  Eigen::Vector3d floor_colour{0.45, 0.42, 0.38};
+  Eigen::Vector3d default_colour{0.6, 0.6, 0.6};  // objects and links without a colour
+  std::map<std::string, Eigen::Vector3d> material_colour;  // [[material]] colour, by material name
+  std::vector<LightSpec> lights;                // empty: a key light from above-front and a fill light
 };
 
 struct SceneSpec {
@@ -85,6 +114,7 @@ struct SceneSpec {
   std::vector<ObjectSpec> objects;
   std::vector<PerturbationSpec> perturbations;
   TaskSpec task;
+  RenderSpec render;
   double duration_s = 10.0;      // episode limit [s]
   bool end_on_outcome = true;    // end the episode at the first success/failure event
   int cmd_timeout_cycles = 20;   // robot side: consecutive cycles without a command before the timeout fault

@@ -108,6 +108,7 @@ class Sim {
   Servo& servo() { return servo_; }
   const Servo& servo() const { return servo_; }
   dWorldID world() const { return world_; }
+  dSpaceID env_space() const { return env_space_; }  // the scene objects' geoms (their data: GeomTag, object index)
   dBodyID object_body(int i) const;
   void set_external_force(int object, const Eigen::Vector3d& force_world);  // held until changed
 

@@ -17,11 +17,14 @@
 //                                diverged: that period is a failure of the emulator, not of the task)
 //   at the episode's duration limit
 //               finish()         decide what is still pending (e.g. "not pressed far enough")
+//   each rendered camera frame (the cameras' snapshot of the state, on the physics thread: keep it cheap)
+//               appearance()     textures that show the process state (ink left on a board, a peel strip, a cut)
 // outcome() is data: each change of its status is an episode event (SUCCESS / FAILURE with `reason`), and a
 // `final` outcome ends the episode where the scene says episode.end_on_outcome.
 #pragma once
 #include <ode/ode.h>
 
+#include <cstdint>
 #include <memory>
 #include <string>
 #include <vector>
@@ -65,6 +68,26 @@ class ObjectBuilder {
   GeomTag* tag_;  // ODE keeps it as the geoms' data
 };
 
+// A task's per-frame look of one of its objects (CONTRACTS.md section 8): a small RGB texture the cameras map
+// onto a surface of the object, refreshed every rendered frame (sim_ode/README.md "Cameras"). Texel (col, row) =
+// rgb[3 * (row * width + col)], row 0 first; where it lands (object frame, box of full lengths sx, sy, sz;
+// cylinder of radius r and length L along z, ODE's):
+//   kTop / kBottom  box: the +z / -z face, col along +x from -sx/2, row along +y from -sy/2;
+//                   cylinder: the cap at z = +L/2 / -L/2, col along +x from -r, row along +y from -r
+//   kSide           cylinder: the lateral surface, col around the axis (angle atan2(y, x) from 0 at +x, counter-
+//                   clockwise seen from +z, over 2 pi), row along +z from -L/2; box: each of the four side faces
+//                   (the +-x faces: col along y, row along z; the +-y faces: col along x, row along z)
+//   kAll            every face as above (a 1 x 1 texture: a colour for the whole geom)
+// Sizes are the geom's (ODE's) own; filtering is nearest-texel, so each texel is a sharp cell of the surface.
+struct ObjectAppearance {
+  enum class Surface { kTop = 1, kBottom = 2, kSide = 3, kAll = 4 };
+  int object = -1;                 // scene object index (Sim::object_index)
+  dGeomID geom = nullptr;          // which of the object's geoms; nullptr: every geom of the object
+  Surface surface = Surface::kTop;
+  int width = 0, height = 0;       // texels, 1..1024 each
+  std::vector<uint8_t> rgb;        // width * height * 3 bytes: R G B, row-major, row 0 first
+};
+
 class Task {
  public:
   virtual ~Task() = default;
@@ -83,6 +106,9 @@ class Task {
   virtual void evaluate() = 0;
   // The episode reached its duration limit: settle a pending outcome (default: it stays pending).
   virtual void finish() {}
+  // Each rendered frame: append the looks of the process state (default: none; static looks are scene data,
+  // `colour` on objects and materials). Called on the physics thread between periods, never during a step.
+  virtual void appearance(std::vector<ObjectAppearance>* out) const { (void)out; }
 
   const TaskOutcome& outcome() const { return outcome_; }
 
