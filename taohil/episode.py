@@ -11,8 +11,9 @@ watches them, stops all of them as soon as one fails, and writes into --out:
     firmware.lcmlog   the firmware's record + telemetry log (tools/replay.py, lcm-logplayer, lcm-spy)
     all.lcmlog        every LCM message of the run (lcm-logger), the emulator's ground truth included
     *.out             each process's stdout/stderr
-    summary.json/.txt metrics: force tracking in contact, command steps at contact entry/exit, faults
+    summary.json/.txt metrics: force tracking in contact, command steps at contact entry/exit, faults, cameras
     wrench_right.png, transitions_right.png
+    cameras.png       a contact sheet of the three cameras over the episode (unless --cameras off)
 Fault injection (tests): --kill-policy-at S, --kill-sim-at S (wall seconds after start).
 """
 from __future__ import annotations
@@ -27,7 +28,7 @@ import sys
 import time
 import tomllib
 
-from . import hil_log
+from . import camera, hil_log
 from .env import LCM_URL, ROOT, build_dir, ensure_netns
 
 SCENES = os.path.join(ROOT, "tools", "hil_scenes")
@@ -90,12 +91,22 @@ def wait_for_line(p: "Proc", text: str, timeout_s: float) -> None:
     raise RuntimeError(f"{p.name} not ready within {timeout_s} s:\n{p.tail()}")
 
 
-def sim_argv(a, scene: str, out_dir: str) -> list[str]:
+def sim_cameras(a, arm: str) -> str:
+    """The emulator's --cameras for the process of `arm`: with two arms (two emulators) the left one renders its
+    wrist camera and the right one the head and its wrist, so that each channel has one publisher."""
+    want = list(camera.CHANNELS) if a.cameras == "all" else [] if a.cameras == "off" else a.cameras.split(",")
+    if a.arms == "both":
+        want = [c for c in want if (c == "wrist_left") == (arm == "left")]
+    return ",".join(want) or "off"
+
+
+def sim_argv(a, scene: str, out_dir: str, arm: str = "right") -> list[str]:
     exe = os.path.join(build_dir(), "sim_ode", "tao_sim")
     return [exe, "--scene", scene, "--seed", str(a.seed), "--can", a.can, "--mode",
             "realtime" if a.realtime else "lockstep", "--lcm", LCM_URL, "--duration", str(a.duration),
             # Lockstep: the emulator waits for each command longer than the firmware waits for a chunk.
-            "--lockstep-timeout-ms", str(a.chunk_wait_ms + 2000), "--truth-every", "10", "--quiet"]
+            "--lockstep-timeout-ms", str(a.chunk_wait_ms + 2000), "--truth-every", "10", "--quiet",
+            "--cameras", sim_cameras(a, arm)]
 
 
 def firmware_argv(a, out_dir: str) -> list[str]:
@@ -140,7 +151,7 @@ def run(a) -> dict:
         time.sleep(0.3)  # lockstep: the firmware must be listening before the emulator's first SYNC
         if a.arms == "both":  # the left arm's robot on its own bus (one emulator per arm, like one CAN bus per arm)
             left = dict(vars(a), can=a.can_left)
-            procs.append(Proc("sim-left", sim_argv(argparse.Namespace(**left), a.scene_left, out), out, env))
+            procs.append(Proc("sim-left", sim_argv(argparse.Namespace(**left), a.scene_left, out, "left"), out, env))
         sim = Proc("sim", sim_argv(a, a.scene, out), out, env)
         procs.append(sim)
         t_sim = time.monotonic()
@@ -201,11 +212,38 @@ def summarize(a, status: dict) -> dict:
             summary["io"] = {k: getattr(s, k) for k in s.__slots__ if k not in ("utime", "seq")}
         summary["plots"] = plots.make_plots(log, out)
         summary["digest"] = hil_log.record_digest(log_path)[0]
+    all_log = os.path.join(out, "all.lcmlog")
+    if a.cameras != "off" and os.path.exists(all_log):
+        cams = camera_summary(all_log, out, f"{summary['mode']}, seed {a.seed}, {os.path.basename(a.scene)}")
+        summary["cameras"] = cams
+        if cams["sheet"]:
+            summary.setdefault("plots", []).append(cams["sheet"])
     with open(os.path.join(out, "summary.json"), "w") as f:
         json.dump(summary, f, indent=2, default=str)
     with open(os.path.join(out, "summary.txt"), "w") as f:
         f.write(render(summary))
     return summary
+
+
+def camera_summary(all_log: str, out: str, title: str) -> dict:
+    """Per camera: frames, first and last cycle, rendered cycles missing between them (real time: dropped by a
+    busy renderer); and the contact sheet cameras.png."""
+    frames = camera.read_log(all_log)
+    per = {}
+    for cam, fs in frames.items():
+        cycles = sorted({f.cycle for f in fs})
+        step = min((b - a for a, b in zip(cycles, cycles[1:])), default=0)
+        span = (cycles[-1] - cycles[0]) // step + 1 if step else len(cycles)
+        per[cam] = {"frames": len(fs), "first_cycle": cycles[0] if cycles else None,
+                    "last_cycle": cycles[-1] if cycles else None, "missing": span - len(cycles),
+                    "size": list(fs[0].rgb.shape[:2]) if fs else None}
+    sheet = os.path.join(out, "cameras.png")
+    try:
+        camera.contact_sheet(frames, sheet, title=title)
+    except ValueError as e:
+        per["error"] = str(e)
+        sheet = None
+    return {"per_camera": per, "sheet": sheet}
 
 
 def render(s: dict) -> str:
@@ -224,6 +262,11 @@ def render(s: dict) -> str:
         lines.append(f"  io: chunks ok {io['chunks_ok']}, rejected decode/size/nonfinite/range/time/overflow "
                      f"{io['rej_decode']}/{io['rej_size']}/{io['rej_nonfinite']}/{io['rej_range']}/"
                      f"{io['rej_time']}/{io['rej_overflow']}; CAN ok {io['can_rx_ok']} bad {io['can_rx_bad']}")
+    if "cameras" in s:
+        per = s["cameras"]["per_camera"]
+        lines.append("  cameras: " + ", ".join(f"{c} {v['frames']} frames (cycles {v['first_cycle']}..{v['last_cycle']}, "
+                                               f"{v['missing']} missing)" for c, v in per.items() if c != "error")
+                     + (f"; {per['error']}" if "error" in per else ""))
     for e in s.get("events", [])[:20]:
         lines.append(f"  event {e}")
     if not s["status"]["ok"] and s["status"].get("tail"):
@@ -256,6 +299,8 @@ def main(argv=None) -> int:
     ap.add_argument("--chunk-wait-ms", type=int, default=3000,
                     help="lockstep: how long the firmware waits for a requested chunk before running on [ms]")
     ap.add_argument("--firmware-arg", action="append", default=[], help="extra firmware argument (repeatable)")
+    ap.add_argument("--cameras", default="all",
+                    help="cameras the emulator renders and publishes: all (default), off, or names (head,wrist_right)")
     a = ap.parse_args(argv)
     a.duration = a.duration if a.duration is not None else scene_duration(a.scene)
     ensure_netns()

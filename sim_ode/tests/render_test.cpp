@@ -456,7 +456,9 @@ TEST(Render, UnitPrimitivesAreClosedAndWoundOutward) {
         EXPECT_GT(w.dot(n), 0) << "primitive " << p << " triangle " << t / 3;
       }
     }
-    EXPECT_NEAR(volume, want[p], want[p] * 0.01) << "primitive " << p;  // 48 slices: 0.3 % below the circle's
+    // Inscribed polyhedra (32 slices, 16 stacks) lie below the solids: the cylinder 0.6 %, the sphere 1.6 %. A
+    // missing cap or face would take 10 % and more.
+    EXPECT_NEAR(volume, want[p], want[p] * 0.025) << "primitive " << p;
   }
 }
 

@@ -53,8 +53,8 @@ Mesh make_box() {
   return m;
 }
 
-constexpr int kSlices = 48;  // around the axis: a 96 px image sees no facets on the scene's small objects
-constexpr int kStacks = 24;
+constexpr int kSlices = 32;  // around the axis: a 96 px image shows no facets on the scene's objects (at 192 px barely)
+constexpr int kStacks = 16;
 
 Mesh make_cylinder() {
   Mesh m;
