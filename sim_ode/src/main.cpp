@@ -294,6 +294,13 @@ int main(int argc, char** argv) {
   // The cameras: created before the real-time elevation below (their thread stays SCHED_OTHER).
   std::unique_ptr<tao::sim::CameraRig> rig;
   ImagePublisher images;
+  const char* no_cameras = !scene.has_robot ? "the scene has no robot to carry them"
+                           : !pub.lcm        ? "--lcm none, nothing to publish their images on"
+                                             : nullptr;
+  if (cameras == "all" && no_cameras) {  // the default, where it cannot apply
+    if (!quiet) std::fprintf(stderr, "[tao_sim] no cameras: %s\n", no_cameras);
+    cameras = "off";
+  }
   if (cameras != "off") {
     tao::sim::CameraOptions co;
     co.mode = mode == "lockstep" ? tao::sim::CameraOptions::Mode::kLockstep : tao::sim::CameraOptions::Mode::kRealtime;
@@ -309,23 +316,20 @@ int main(int argc, char** argv) {
     std::vector<tao::sim::CameraSpec> specs;
     const std::string file = cameras_file.empty() ? tao::sim::cameras_file(scene) : cameras_file;
     rig = std::make_unique<tao::sim::CameraRig>();
-    if (!scene.has_robot) {
-      std::fprintf(stderr, "tao_sim: --cameras %s: the scene has no robot to carry them (use --cameras off)\n",
-                   cameras.c_str());
+    if (no_cameras) {
+      std::fprintf(stderr, "tao_sim: --cameras %s: %s (use --cameras off)\n", cameras.c_str(), no_cameras);
       return 2;
     }
     if (!tao::sim::load_cameras(file, &specs, &err) || !rig->init(sim, specs, co, seed, &err)) {
       std::fprintf(stderr, "tao_sim: cameras: %s\n", err.c_str());
       return 2;
     }
-    if (pub.lcm) {
-      images.lcm = lcm_create(lcm_url.c_str());
-      if (!images.lcm) {
-        std::fprintf(stderr, "tao_sim: cannot open LCM '%s' for the cameras\n", lcm_url.c_str());
-        return 4;
-      }
-      for (const auto& c : rig->cameras()) images.seq[c.channel] = 0;
+    images.lcm = lcm_create(lcm_url.c_str());
+    if (!images.lcm) {
+      std::fprintf(stderr, "tao_sim: cannot open LCM '%s' for the cameras\n", lcm_url.c_str());
+      return 4;
     }
+    for (const auto& c : rig->cameras()) images.seq[c.channel] = 0;
     rig->set_sink([&images](const tao::sim::Image& im) { images.publish(im); });
     if (!quiet) {
       std::string names;

@@ -17,7 +17,8 @@ SCENE = os.path.relpath(DEFAULT_SCENE, ROOT)
 
 def commands(can, log):
     sim = ["tao_sim", "--scene", SCENE, "--seed", "4", "--can", can, "--mode", "lockstep",
-           "--lcm", "memq://", "--max-cycles", str(CYCLES), "--lockstep-timeout-ms", "10000", "--quiet"]
+           "--lcm", "memq://", "--max-cycles", str(CYCLES), "--lockstep-timeout-ms", "10000", "--quiet",
+           "--cameras", "off"]  # the VM has no Mesa (EGL), and the firmware never sees images
     fw = ["tao_firmware", "--config", os.path.relpath(CONFIG, ROOT), "--can", can, "--lcm", "memq://",
           "--no-sync-policy", "--cycles", str(CYCLES), "--log", log, "--quiet",
           # TCG runs at about 0.1x real time: the wall-clock bounds on SYNC and feedback must not fire there.

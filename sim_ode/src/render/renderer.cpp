@@ -21,14 +21,29 @@ layout(location = 3) in float a_surface;
 uniform mat4 u_model;
 uniform mat3 u_normal;
 uniform mat4 u_viewproj;
-out vec3 v_pos;
-out vec3 v_normal;
+uniform vec3 u_eye;
+uniform int u_nlights;
+uniform vec4 u_light_pos[4];     // w = 0: direction towards the light; 1: position
+uniform vec3 u_light_colour[4];
+uniform vec3 u_light_terms[4];   // diffuse, ambient, specular
+out vec3 v_light;                // what multiplies the albedo: sum colour (ambient + diffuse n.l)
+out vec3 v_spec;                 // what adds to it: sum colour specular (n.h)^32
 out vec2 v_uv;
 flat out int v_surface;
 void main() {
   vec4 p = u_model * vec4(a_pos, 1.0);
-  v_pos = p.xyz;
-  v_normal = u_normal * a_normal;
+  vec3 n = normalize(u_normal * a_normal);
+  vec3 view = normalize(u_eye - p.xyz);
+  v_light = vec3(0.0);
+  v_spec = vec3(0.0);
+  for (int i = 0; i < u_nlights; ++i) {
+    vec3 l = u_light_pos[i].w > 0.5 ? normalize(u_light_pos[i].xyz - p.xyz) : normalize(u_light_pos[i].xyz);
+    float ndl = max(dot(n, l), 0.0);
+    float spec = ndl > 0.0 ? pow(max(dot(n, normalize(l + view)), 0.0), 32.0) : 0.0;
+    vec3 t = u_light_terms[i];
+    v_light += u_light_colour[i] * (t.y + t.x * ndl);
+    v_spec += u_light_colour[i] * (t.z * spec);
+  }
   v_uv = a_uv;
   v_surface = int(a_surface + 0.5);
   gl_Position = u_viewproj * p;
@@ -36,34 +51,18 @@ void main() {
 )";
 
 const char* kFragment = R"(#version 330 core
-in vec3 v_pos;
-in vec3 v_normal;
+in vec3 v_light;
+in vec3 v_spec;
 in vec2 v_uv;
 flat in int v_surface;
 uniform vec3 u_colour;
-uniform vec3 u_eye;
 uniform sampler2D u_tex;
 uniform int u_tex_surface;   // 0 none, 1 top, 2 bottom, 3 side, 4 all
-uniform int u_nlights;
-uniform vec4 u_light_pos[4];     // w = 0: direction towards the light; 1: position
-uniform vec3 u_light_colour[4];
-uniform vec3 u_light_terms[4];   // diffuse, ambient, specular
 out vec4 o_colour;
 void main() {
   vec3 albedo = u_colour;
   if (u_tex_surface == 4 || (u_tex_surface != 0 && u_tex_surface == v_surface)) albedo = texture(u_tex, v_uv).rgb;
-  vec3 n = normalize(v_normal);
-  if (!gl_FrontFacing) n = -n;
-  vec3 view = normalize(u_eye - v_pos);
-  vec3 c = vec3(0.0);
-  for (int i = 0; i < u_nlights; ++i) {
-    vec3 l = u_light_pos[i].w > 0.5 ? normalize(u_light_pos[i].xyz - v_pos) : normalize(u_light_pos[i].xyz);
-    float ndl = max(dot(n, l), 0.0);
-    float spec = ndl > 0.0 ? pow(max(dot(n, normalize(l + view)), 0.0), 32.0) : 0.0;
-    vec3 t = u_light_terms[i];
-    c += u_light_colour[i] * (albedo * (t.y + t.x * ndl) + t.z * spec);
-  }
-  o_colour = vec4(c, 1.0);
+  o_colour = vec4(albedo * v_light + v_spec, 1.0);
 }
 )";
 

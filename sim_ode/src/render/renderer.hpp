@@ -5,8 +5,10 @@
 // pixel u = fx x / z + cx, v = fy y / z + cy (row 0 at the top, pixel centres at +0.5), depth clipped to
 // [near, far]. Shading, per light (frame.hpp LightState), in linear RGB written as is (no sRGB curve):
 //   c = sum_l colour_l (albedo (ambient_l + diffuse_l max(n.l, 0)) + specular_l max(n.h, 0)^32 [n.l > 0])
-// with n flipped towards the viewer on back faces (the inside of an open mesh). No shadows. MSAA resolves into
-// an 8-bit RGBA buffer; pixel-buffer objects read every camera back after all are drawn (a GPU overlaps them).
+// evaluated per vertex and interpolated (Gouraud): exact on flat faces under directional lights, smooth on the
+// 32-slice curved primitives, and the fragment work is one multiply-add; per-fragment lighting cost llvmpipe
+// 2.3x the time per frame (bench_render). Back faces are culled. No shadows. MSAA resolves into an 8-bit RGBA
+// buffer; pixel-buffer objects read every camera back after all are drawn (a GPU overlaps them).
 // Everything here runs on the thread whose GL context is current.
 #pragma once
 #include <string>
