@@ -57,7 +57,7 @@ installed_here() {  # every package importable from this checkout (not from the 
   "$venv/bin/python" -I - "$root" <<'PY'
 import importlib.util, os, sys, sysconfig
 root = sys.argv[1]
-specs = [importlib.util.find_spec(n) for n in ("taohil", "tao_firmware", "taocan", "host_policy")]
+specs = [importlib.util.find_spec(n) for n in ("taohil", "tao_firmware", "taocan", "host_policy", "tao_experts")]
 if not all(s and s.origin and s.origin.startswith(root + os.sep) for s in specs):
     sys.exit(1)
 from taohil.env import LCMTYPES_PTH, lcmtypes_pth_line
@@ -66,7 +66,7 @@ sys.exit(0 if os.path.exists(pth) and open(pth).read().endswith(lcmtypes_pth_lin
 PY
 }
 if [ "$(cat "$stamp" 2>/dev/null)" != "$want" ] || ! installed_here; then
-  echo "[setup] venv: editable install of taohil, tao_firmware, taocan, host_policy (pyproject.toml)"
+  echo "[setup] venv: editable install of taohil, tao_firmware, taocan, host_policy, tao_experts (pyproject.toml)"
   mkdir -p build
   "$venv/bin/python" -m pip install --no-deps --no-build-isolation -e "$root" >build/pip-editable.log 2>&1 \
     || { tail -30 build/pip-editable.log; exit 1; }

@@ -16,8 +16,10 @@ add_library(tao_sim_core STATIC
   src/ft_sensor.cpp
   src/scene.cpp
   src/sim.cpp
+  src/variant.cpp
   src/tasks/task.cpp
-  src/tasks/pump.cpp)
+  src/tasks/pump.cpp
+  src/tasks/wipe.cpp)
 target_include_directories(tao_sim_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_include_directories(tao_sim_core SYSTEM PRIVATE ${TAO_URDFDOM_INCLUDE})
 # dDOUBLE explicitly: the package's pkg-config carries no flag, its precision.h defaults to double.
@@ -28,7 +30,7 @@ tao_warnings(tao_sim_core)
 
 set(TAO_SIM_SCENES ${CMAKE_CURRENT_SOURCE_DIR}/scenes)
 
-foreach(t physics robot scene ft_sensor ft_model task)
+foreach(t physics robot scene ft_sensor ft_model task variant wipe)
   tao_add_gtest(tao_sim_${t}_test tests/${t}_test.cpp)
   target_link_libraries(tao_sim_${t}_test PRIVATE tao_sim_core)
   target_compile_definitions(tao_sim_${t}_test PRIVATE TAO_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
@@ -42,6 +44,8 @@ if(TARGET tao_can AND TARGET tao_lcmtypes)
 
   add_executable(tao_sim src/main.cpp)
   target_link_libraries(tao_sim PRIVATE tao_sim_bus tao_lcmtypes)
+  # --task NAME finds sim_ode/scenes/tasks/NAME.toml of this source tree.
+  target_compile_definitions(tao_sim PRIVATE TAO_SIM_SCENES_DIR="${TAO_SIM_SCENES}")
   tao_warnings(tao_sim)
 
   tao_add_gtest(tao_sim_bus_test tests/bus_test.cpp)

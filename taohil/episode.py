@@ -5,13 +5,19 @@ tools/hil_run.py (`make run`).
     tools/hil_run.py                       the embedded default: lockstep, udp bus, scripted press episode
     tools/hil_run.py --realtime            firmware and emulator on their own 1 kHz clocks
     tools/hil_run.py --out DIR --seed 7    where to write, which emulator seed
+    tools/hil_run.py --task wipe --variant ood --seed 4
+                                           a task of the paper (sim_ode/scenes/tasks/<task>.toml) under its ID
+                                           conditions drawn from the seed (or OOD), run by the task's expert
+                                           (tao_experts.<task>) unless --policy names another chunk source
 
 It starts the processes (policy, lcm-logger, firmware, emulator, in that order: each waits for the next),
 watches them, stops all of them as soon as one fails, and writes into --out:
     firmware.lcmlog   the firmware's record + telemetry log (tools/replay.py, lcm-logplayer, lcm-spy)
     all.lcmlog        every LCM message of the run (lcm-logger), the emulator's ground truth included
     *.out             each process's stdout/stderr
-    summary.json/.txt metrics: force tracking in contact, command steps at contact entry/exit, faults
+    summary.json/.txt metrics: force tracking in contact, command steps at contact entry/exit, faults; for a
+                      task its `outcome` (the emulator's: success, criterion, value, failure code, conditions)
+    firmware.toml     the firmware's configuration, where a task's tool differs from --config's
     wrench_right.png, transitions_right.png
 Fault injection (tests): --kill-policy-at S, --kill-sim-at S (wall seconds after start).
 """
@@ -27,12 +33,18 @@ import sys
 import time
 import tomllib
 
+import lcm
+import numpy as np
+
 from . import hil_log
 from .env import LCM_URL, ROOT, build_dir, ensure_netns
 
 SCENES = os.path.join(ROOT, "tools", "hil_scenes")
 DEFAULT_SCENE = os.path.join(SCENES, "press_pad.toml")
 DEFAULT_CONFIG = os.path.join(ROOT, "config", "default.toml")
+TASK_SCENES = os.path.join(ROOT, "sim_ode", "scenes", "tasks")
+TASKS = ("blind_box", "peel", "pump", "wipe", "cut")  # CONTRACTS.md section 3; a scene file each when it exists
+STATE_EVERY = 33  # the firmware's state period [cycles]: the emulator's truth on the same cycles (experts, labels)
 
 
 def surface_top(scene_path: str) -> float | None:
@@ -46,6 +58,65 @@ def surface_top(scene_path: str) -> float | None:
 def scene_duration(scene_path: str) -> float:
     with open(scene_path, "rb") as f:
         return float(tomllib.load(f).get("episode", {}).get("duration_s", 12.0))
+
+
+def task_scene(task: str) -> str:
+    return os.path.join(TASK_SCENES, f"{task}.toml")
+
+
+def scene_task(scene_path: str) -> dict:
+    """The scene's [task] table ({} for a physics scene)."""
+    with open(scene_path, "rb") as f:
+        return tomllib.load(f).get("task", {})
+
+
+def config_with_tool(config_path: str, arm: str, tool: str, out_dir: str) -> str:
+    """The firmware config with [arm.<arm>] tool = `tool`: --config itself if it says so already, else a copy in
+    out_dir (the one line changed) that the run uses and keeps."""
+    with open(config_path, "rb") as f:
+        if tomllib.load(f)["arm"][arm]["tool"] == tool:
+            return config_path
+    lines, section, done = open(config_path).read().splitlines(keepends=True), None, False
+    for i, line in enumerate(lines):
+        stripped = line.strip()
+        if stripped.startswith("["):
+            section = stripped.split("#")[0].strip()
+        elif section == f"[arm.{arm}]" and stripped.split("=")[0].strip() == "tool" and not done:
+            lines[i] = f'tool = "{tool}"             # set by hil_run for the task\n'
+            done = True
+    if not done:
+        raise ValueError(f"{config_path}: no tool key in [arm.{arm}]")
+    out = os.path.join(out_dir, "firmware.toml")
+    with open(out, "w") as f:
+        f.writelines(lines)
+    return out
+
+
+def read_outcome(all_log: str) -> dict | None:
+    """The task's outcome from the emulator's TAO_SIM_EPISODE events in the run's LCM log: the last event's
+    status (END carries the final one), the reason of the last success/failure, the START's conditions; plus
+    the fraction of truth samples with the task's contact c_t."""
+    from tao import sim_episode_t, sim_truth_t
+    if not os.path.exists(all_log):
+        return None
+    events, contact = [], []
+    for ev in lcm.EventLog(all_log, "r"):
+        if ev.channel == "TAO_SIM_EPISODE":
+            events.append(sim_episode_t.decode(ev.data))
+        elif ev.channel == "TAO_SIM_TRUTH":
+            contact.append(bool(sim_truth_t.decode(ev.data).task_contact))
+    if not events or not events[0].task:
+        return None
+    last, start = events[-1], events[0]
+    decided = [e for e in events if e.kind in (sim_episode_t.KIND_SUCCESS, sim_episode_t.KIND_FAILURE)]
+    status = {sim_episode_t.STATUS_PENDING: "pending", sim_episode_t.STATUS_SUCCESS: "success",
+              sim_episode_t.STATUS_FAILURE: "failure"}[last.status]
+    return {"task": last.task, "variant": last.variant, "seed": last.seed, "instruction": start.instruction,
+            "status": status, "success": status == "success", "final": bool(last.final), "code": last.code,
+            "criterion": last.criterion, "value": last.value, "threshold": last.threshold,
+            "reason": decided[-1].reason if decided else "", "ended": last.kind == sim_episode_t.KIND_END,
+            "end_cycle": last.cycle, "conditions": [c for c in start.conditions.split("; ") if c],
+            "contact_fraction": float(np.mean(contact)) if contact else 0.0}
 
 
 class Proc:
@@ -92,10 +163,29 @@ def wait_for_line(p: "Proc", text: str, timeout_s: float) -> None:
 
 def sim_argv(a, scene: str, out_dir: str) -> list[str]:
     exe = os.path.join(build_dir(), "sim_ode", "tao_sim")
+    task = scene_task(scene).get("name")
     return [exe, "--scene", scene, "--seed", str(a.seed), "--can", a.can, "--mode",
             "realtime" if a.realtime else "lockstep", "--lcm", LCM_URL, "--duration", str(a.duration),
             # Lockstep: the emulator waits for each command longer than the firmware waits for a chunk.
-            "--lockstep-timeout-ms", str(a.chunk_wait_ms + 2000), "--truth-every", "10", "--quiet"]
+            "--lockstep-timeout-ms", str(a.chunk_wait_ms + 2000),
+            # A task's truth on the states' cycles: the expert plans from exactly the state's physics.
+            "--truth-every", str(STATE_EVERY if task else 10), "--quiet"] + \
+        (["--task", task, "--variant", a.variant] if task else [])
+
+
+def policy_argv(a, out_dir: str) -> list[str]:
+    """The chunk source: --policy MODULE (python -m), default the task's expert or the scripted press."""
+    task = scene_task(a.scene).get("name")
+    module = a.policy or (f"tao_experts.{task}" if task else "host_policy.runtime.scripted")
+    argv = [sys.executable, "-m", module, "--arm", "right", "--tool", a.tool]
+    if module.startswith("tao_experts."):
+        argv += ["--seed", str(a.expert_seed if a.expert_seed is not None else a.seed), "--config", a.config]
+        argv += ["--mistake", a.mistake] if a.mistake else []
+    elif module == "host_policy.runtime.scripted":
+        z = a.surface_z if a.surface_z is not None else surface_top(a.scene)
+        argv += (["--surface-z", str(z)] if z is not None else [])
+        argv += ["--die-at", str(a.policy_die_at)] if a.policy_die_at is not None else []
+    return argv + (["--realtime"] if a.realtime else []) + a.policy_arg
 
 
 def firmware_argv(a, out_dir: str) -> list[str]:
@@ -115,21 +205,18 @@ def run(a) -> dict:
     out = os.path.abspath(a.out)
     os.makedirs(out, exist_ok=True)
     for f in os.listdir(out):
-        if f.endswith((".lcmlog", ".out", ".png", ".json", ".txt")):
+        if f.endswith((".lcmlog", ".out", ".png", ".json", ".txt")) or f == "firmware.toml":
             os.remove(os.path.join(out, f))
     env = dict(os.environ, PYTHONUNBUFFERED="1")
-    z = a.surface_z if a.surface_z is not None else surface_top(a.scene)
     procs: list[Proc] = []
-    policy = [sys.executable, "-m", "host_policy.runtime.scripted"]
-    policy_argv = policy + ["--arm", "right", "--tool", a.tool]
-    policy_argv += (["--surface-z", str(z)] if z is not None else []) + (["--realtime"] if a.realtime else [])
-    policy_argv += ["--die-at", str(a.policy_die_at)] if a.policy_die_at is not None else []
-    left_policy_argv = policy + ["--arm", "left", "--tool", a.tool_left] + (["--realtime"] if a.realtime else [])
+    a.config = config_with_tool(a.config, "right", a.tool, out)
+    left_policy_argv = [sys.executable, "-m", "host_policy.runtime.scripted", "--arm", "left", "--tool",
+                        a.tool_left] + (["--realtime"] if a.realtime else [])
     logger = shutil.which("lcm-logger") or os.path.join(os.path.dirname(sys.executable), "lcm-logger")
     t0 = time.monotonic()
     status = {"ok": True, "failed": None, "reason": ""}
     try:
-        procs.append(Proc("policy", policy_argv, out, env))
+        procs.append(Proc("policy", policy_argv(a, out), out, env))
         if a.arms == "both":
             procs.append(Proc("policy-left", left_policy_argv, out, env))
             wait_for_line(procs[-1], "listening on", 20.0)
@@ -172,7 +259,11 @@ def run(a) -> dict:
     finally:
         # The firmware first (SIGTERM: safe HOLD command, flushes its log), then the rest.
         order = sorted(procs, key=lambda p: 0 if p.name == "firmware" else 1)
-        codes = {p.name: p.stop() for p in order}
+        codes = {}
+        for p in order:
+            if p.name == "lcm-logger":
+                time.sleep(0.3)  # it has the emulator's last events (END with the outcome) before it stops
+            codes[p.name] = p.stop()
     status["exit_codes"] = codes
     status["wall_s"] = round(time.monotonic() - t0, 2)
     if status["ok"] and codes.get("firmware") not in (0, None):
@@ -189,6 +280,10 @@ def summarize(a, status: dict) -> dict:
     log_path = os.path.join(out, "firmware.lcmlog")
     summary = {"status": status, "out": out, "mode": "realtime" if a.realtime else "lockstep", "can": a.can,
                "scene": a.scene, "config": a.config, "seed": a.seed}
+    outcome = read_outcome(os.path.join(out, "all.lcmlog"))
+    if outcome is not None:
+        summary["outcome"] = outcome
+        summary["policy"] = a.policy or f"tao_experts.{outcome['task']}"
     if os.path.exists(log_path):
         log = hil_log.read(log_path)
         with open(a.config, "rb") as f:
@@ -211,6 +306,13 @@ def summarize(a, status: dict) -> dict:
 def render(s: dict) -> str:
     lines = [f"HIL episode ({s['mode']}, bus {s['can']}, seed {s['seed']}): "
              f"{'OK' if s['status']['ok'] else 'FAILED: ' + s['status']['reason']}  ({s['status']['wall_s']} s wall)"]
+    if "outcome" in s:
+        o = s["outcome"]
+        lines.append(f"  task {o['task']} ({o['variant']}, seed {o['seed']}, {s.get('policy', '')}): "
+                     f"{o['status'].upper()} {o['code']}: {o['criterion']} = {o['value']:.4g} (threshold "
+                     f"{o['threshold']:.4g}); c_t {100 * o['contact_fraction']:.0f} % of the states")
+        if o["reason"]:
+            lines.append(f"    {o['reason']}")
     for arm, m in s.get("metrics", {}).items():
         lines.append(f"  {arm}: {m['cycles']} cycles ({m['duration_s']:.2f} s), {m['contact_entries']} contact "
                      f"entr{'y' if m['contact_entries'] == 1 else 'ies'}, {m['contact_s']:.2f} s in contact")
@@ -236,13 +338,24 @@ def main(argv=None) -> int:
                                  formatter_class=argparse.RawDescriptionHelpFormatter, epilog=__doc__)
     ap.add_argument("--realtime", action="store_true", help="real-time mode (default: lockstep)")
     ap.add_argument("--can", default="udp:vcan0", help="bus of the right arm (default udp:vcan0)")
-    ap.add_argument("--scene", default=DEFAULT_SCENE)
+    ap.add_argument("--scene", default=None, help="scene file (default: the task's, or the press-pad scene)")
+    ap.add_argument("--task", choices=TASKS, default=None,
+                    help="a task of the paper: its scene sim_ode/scenes/tasks/<task>.toml, its expert")
+    ap.add_argument("--variant", choices=["id", "ood", "nominal"], default="id",
+                    help="a task's conditions: in-domain drawn from --seed (default), out-of-domain, or as written")
+    ap.add_argument("--policy", default=None,
+                    help="chunk source module (python -m MODULE --arm ...); default: the task's expert "
+                         "tao_experts.<task>, or host_policy.runtime.scripted without a task")
+    ap.add_argument("--policy-arg", action="append", default=[], help="extra argument of the chunk source (repeatable)")
+    ap.add_argument("--expert-seed", type=int, default=None, help="the expert's variation seed (default --seed)")
+    ap.add_argument("--mistake", default=None, help="the expert's deliberately wrong motion (tests; tao_experts)")
     ap.add_argument("--arms", choices=["right", "both"], default="right")
     ap.add_argument("--can-left", default="udp:vcan1", help="bus of the left arm (--arms both)")
     ap.add_argument("--scene-left", default=os.path.join(SCENES, "left_free.toml"))
     ap.add_argument("--tool-left", default="gripper")
     ap.add_argument("--config", default=DEFAULT_CONFIG)
-    ap.add_argument("--tool", default="eraser")
+    ap.add_argument("--tool", default=None, help="the right arm's tool as the firmware knows it (default: the "
+                    "task's [task] firmware_tool, else eraser)")
     ap.add_argument("--surface-z", type=float, default=None, help="override the surface height [m]")
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--duration", type=float, default=None, help="episode length [s] (default: the scene's)")
@@ -257,6 +370,12 @@ def main(argv=None) -> int:
                     help="lockstep: how long the firmware waits for a requested chunk before running on [ms]")
     ap.add_argument("--firmware-arg", action="append", default=[], help="extra firmware argument (repeatable)")
     a = ap.parse_args(argv)
+    if a.task and not os.path.exists(task_scene(a.task)):
+        ap.error(f"--task {a.task}: no scene {task_scene(a.task)} yet")
+    a.scene = a.scene or (task_scene(a.task) if a.task else DEFAULT_SCENE)
+    if a.task and scene_task(a.scene).get("name") != a.task:
+        ap.error(f"--scene {a.scene} is not task {a.task}'s")
+    a.tool = a.tool or scene_task(a.scene).get("firmware_tool", "eraser")
     a.duration = a.duration if a.duration is not None else scene_duration(a.scene)
     ensure_netns()
     missing = [p for p in (os.path.join(build_dir(), "firmware", "tao_firmware"),

@@ -12,7 +12,7 @@ import sys
 import xml.etree.ElementTree as ET
 
 HERE = os.path.dirname(os.path.abspath(__file__))
-TOOLS = ("none", "gripper", "peeler", "eraser", "knife")
+TOOLS = ("none", "gripper", "peeler", "eraser", "knife", "eraser_foam")  # eraser_foam: the wipe task's OOD eraser
 ARMS = ("right", "left")
 TOOL_ROOT = "tool_mount_link"
 

@@ -273,6 +273,20 @@ Eigen::Vector3d Contacts::force(size_t i) const {
   return f;
 }
 
+ContactPoint Contacts::point(size_t i) const {
+  const Rec& r = recs_[i];
+  ContactPoint c;
+  c.g1 = r.ct.geom.g1;
+  c.g2 = r.ct.geom.g2;
+  c.object1 = r.obj_a;
+  c.object2 = r.obj_b;
+  c.pos = vec3(r.ct.geom.pos);
+  c.normal = vec3(r.ct.geom.normal);
+  c.depth = r.depth;
+  c.force = force(i);
+  return c;
+}
+
 bool Contacts::check() {
   // The contact joint's bounds: lambda_n >= 0 and the friction pyramid of dContactApprox1,
   // |lambda_t1|, |lambda_t2| <= mu lambda_n along ODE's tangents (dPlaneSpace of the normal). Every row's

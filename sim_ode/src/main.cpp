@@ -14,6 +14,7 @@
 #include <string>
 
 #include "tao/sim/runner.hpp"
+#include "tao/sim/variant.hpp"
 #include "tao_sim_episode_t.h"
 #include "tao_sim_truth_t.h"
 
@@ -24,13 +25,32 @@ void on_signal(int) { g_stop = 1; }
 
 const char* kDefaultLcm = "udpm://239.255.76.67:7667?ttl=0";
 
+std::string task_list() {
+  std::string s;
+  for (const char* n : tao::sim::task_names()) s += (s.empty() ? "" : ", ") + std::string(n);
+  return s;
+}
+
+const char* status_name(tao::sim::TaskOutcome::Status st) {
+  switch (st) {
+    case tao::sim::TaskOutcome::Status::kSuccess: return "success";
+    case tao::sim::TaskOutcome::Status::kFailure: return "failure";
+    default: return "pending";
+  }
+}
+
 void usage(FILE* out) {
   std::fprintf(out,
                "usage: tao_sim --scene FILE [options]\n"
                "The ODE emulator of one AgiBot G1 arm: the robot side of the CAN FD bus (sim_ode/README.md).\n"
                "\n"
-               "  --scene FILE          scene file (sim_ode/scenes/*.toml), required\n"
-               "  --seed N              seed of every random quantity (sensor noise, perturbations); default 0\n"
+               "  --scene FILE          scene file (sim_ode/scenes/*.toml); or --task\n"
+               "  --task NAME           a task of the paper (%s): its scene sim_ode/scenes/tasks/NAME.toml\n"
+               "                        (with --scene: the scene must be that task's)\n"
+               "  --variant V           a task's trial conditions: id (default; drawn from the seed), ood (id + the\n"
+               "                        task's out-of-domain perturbation), nominal (the scene as written)\n"
+               "  --seed N              seed of every random quantity (ID conditions, sensor noise, perturbations);\n"
+               "                        default 0\n"
                "  --can SPEC            bus: auto:vcan0 (default), udp:vcan0, udp:vcan0@239.255.67.1:42001,\n"
                "                        socketcan:vcan0\n"
                "  --mode lockstep|realtime\n"
@@ -49,10 +69,10 @@ void usage(FILE* out) {
                "  --quiet               no progress lines on stderr\n"
                "  --help                this text\n"
                "\n"
-               "LCM channels: TAO_SIM_TRUTH (tao.sim_truth_t), TAO_SIM_EPISODE (tao.sim_episode_t).\n"
-               "Exit status: 0 episode ended, 2 bad arguments or scene, 3 peer dead (lockstep), 4 bus error,\n"
-               "5 stopped by a signal.\n",
-               kDefaultLcm);
+               "LCM channels: TAO_SIM_TRUTH (tao.sim_truth_t), TAO_SIM_EPISODE (tao.sim_episode_t: events with the\n"
+               "task's outcome). Exit status: 0 episode ended (success, failure or duration), 2 bad arguments or\n"
+               "scene, 3 peer dead (lockstep), 4 bus error, 5 stopped by a signal.\n",
+               task_list().c_str(), kDefaultLcm);
 }
 
 bool lcm_url_is_local(const std::string& url) {
@@ -97,8 +117,12 @@ struct Publisher {
       o[i].in_contact = objs[i].in_contact;
       o[i].robot_contact = objs[i].robot_contact;
       o[i].penetration = objs[i].penetration;
+      for (int k = 0; k < 3; ++k) o[i].size[k] = objs[i].size[k];
+      o[i].mass = objs[i].mass;
       o[i].pump_travel = objs[i].pump_travel;
       o[i].pump_force = objs[i].pump_force;
+      o[i].ink_left = objs[i].ink_left;
+      for (int k = 0; k < 4; ++k) o[i].ink_box[k] = objs[i].ink_box[k];
     }
     tao_sim_truth_t m{};
     m.utime = static_cast<int64_t>(s.time_s() * 1e6 + 0.5);
@@ -116,6 +140,8 @@ struct Publisher {
     }
     m.faults = static_cast<int32_t>(s.faults());
     m.missed_cycles = s.missed_cycles();
+    m.task_contact = s.task() && s.task()->contact();
+    m.task_value = s.task() ? s.task()->outcome().value : 0.0;
     m.num_objects = static_cast<int32_t>(o.size());
     m.objects = o.data();
     tao_sim_truth_t_publish(lcm, "TAO_SIM_TRUTH", &m);
@@ -128,10 +154,26 @@ struct Publisher {
     m.seq = episode_seq++;
     m.cycle = e.cycle;
     m.kind = static_cast<int8_t>(e.kind);
-    std::string sc = scene, reason = e.reason;
+    const tao::sim::TaskSpec& ts = s.scene().task;
+    std::string sc = scene, reason = e.reason, task = ts.name, variant = ts.variant, instr = ts.instruction, cond;
+    if (e.kind == tao::sim::Event::kStart)
+      for (const auto& c : ts.conditions) cond += (cond.empty() ? "" : "; ") + c;
     m.scene = sc.data();
     m.seed = static_cast<int64_t>(seed);
     m.reason = reason.data();
+    m.task = task.data();
+    m.variant = variant.data();
+    m.instruction = instr.data();
+    m.conditions = cond.data();
+    tao::sim::TaskOutcome none;
+    const tao::sim::TaskOutcome& out = s.task() ? s.task()->outcome() : none;
+    std::string code = out.code, criterion = out.criterion;
+    m.status = static_cast<int8_t>(out.status);
+    m.final = out.final;
+    m.code = code.data();
+    m.criterion = criterion.data();
+    m.value = out.value;
+    m.threshold = out.threshold;
     tao_sim_episode_t_publish(lcm, "TAO_SIM_EPISODE", &m);
   }
 };
@@ -139,14 +181,17 @@ struct Publisher {
 }  // namespace
 
 int main(int argc, char** argv) {
-  std::string scene_path, can = "auto:vcan0", mode = "lockstep", lcm_url = kDefaultLcm, log_path;
+  std::string scene_path, task_name, variant_arg = "id", can = "auto:vcan0", mode = "lockstep", lcm_url = kDefaultLcm,
+              log_path;
   uint64_t seed = 0;
   double duration = -1, lockstep_timeout_ms = -1;
   int64_t max_cycles = 0;
   int truth_every = 1, max_timeouts = 3, rt_priority = 70;
   bool quiet = false;
-  enum { O_SCENE = 256, O_SEED, O_CAN, O_MODE, O_DUR, O_MAXC, O_LTO, O_MAXT, O_LCM, O_TRUTH, O_LOG, O_QUIET, O_HELP, O_PRIO };
+  enum { O_SCENE = 256, O_TASK, O_VARIANT, O_SEED, O_CAN, O_MODE, O_DUR, O_MAXC, O_LTO, O_MAXT, O_LCM, O_TRUTH, O_LOG, O_QUIET, O_HELP, O_PRIO };
   static const option opts[] = {{"scene", required_argument, nullptr, O_SCENE},
+                                {"task", required_argument, nullptr, O_TASK},
+                                {"variant", required_argument, nullptr, O_VARIANT},
                                 {"seed", required_argument, nullptr, O_SEED},
                                 {"can", required_argument, nullptr, O_CAN},
                                 {"mode", required_argument, nullptr, O_MODE},
@@ -174,6 +219,8 @@ int main(int argc, char** argv) {
   while ((c = getopt_long(argc, argv, "", opts, nullptr)) != -1) {
     switch (c) {
       case O_SCENE: scene_path = optarg; break;
+      case O_TASK: task_name = optarg; break;
+      case O_VARIANT: variant_arg = optarg; break;
       case O_SEED: seed = static_cast<uint64_t>(number(optarg, "--seed", 0, 9.007199254740992e15)); break;
       case O_CAN: can = optarg; break;
       case O_MODE: mode = optarg; break;
@@ -190,6 +237,20 @@ int main(int argc, char** argv) {
       default: usage(stderr); return 2;
     }
   }
+  tao::sim::Variant variant = tao::sim::Variant::kId;
+  if (!tao::sim::parse_variant(variant_arg, &variant)) {
+    std::fprintf(stderr, "tao_sim: --variant %s: id, ood or nominal\n", variant_arg.c_str());
+    return 2;
+  }
+  if (!task_name.empty()) {
+    bool known = false;
+    for (const char* n : tao::sim::task_names()) known = known || task_name == n;
+    if (!known) {
+      std::fprintf(stderr, "tao_sim: --task %s: one of %s\n", task_name.c_str(), task_list().c_str());
+      return 2;
+    }
+    if (scene_path.empty()) scene_path = std::string(TAO_SIM_SCENES_DIR) + "/tasks/" + task_name + ".toml";
+  }
   if (optind < argc || scene_path.empty() || (mode != "lockstep" && mode != "realtime")) {
     usage(stderr);
     return 2;
@@ -198,6 +259,16 @@ int main(int argc, char** argv) {
   std::string err;
   if (!tao::sim::load_scene(scene_path, &scene, &err)) {
     std::fprintf(stderr, "tao_sim: %s\n", err.c_str());
+    return 2;
+  }
+  if (!task_name.empty() && scene.task.name != task_name) {
+    std::fprintf(stderr, "tao_sim: --task %s, but scene %s is task '%s'\n", task_name.c_str(), scene_path.c_str(),
+                 scene.task.name.c_str());
+    return 2;
+  }
+  // A task's trial: its conditions from the seed (variant.hpp). A physics scene has no variants.
+  if (!scene.task.name.empty() && !tao::sim::apply_variant(&scene, variant, seed, &err)) {
+    std::fprintf(stderr, "tao_sim: %s: %s\n", scene_path.c_str(), err.c_str());
     return 2;
   }
   if (duration >= 0) scene.duration_s = duration;
@@ -287,6 +358,12 @@ int main(int argc, char** argv) {
   if (!quiet)
     std::fprintf(stderr, "[tao_sim] scene %s, seed %" PRIu64 ", %s%s, bus %s, LCM %s\n", scene.name.c_str(), seed,
                  mode.c_str(), rt.c_str(), bus.describe().c_str(), lcm_url.c_str());
+  if (!quiet && !scene.task.name.empty()) {
+    std::fprintf(stderr, "[tao_sim] task %s, variant %s: \"%s\"\n", scene.task.name.c_str(), scene.task.variant.c_str(),
+                 scene.task.instruction.c_str());
+    for (const auto& c : scene.task.conditions) std::fprintf(stderr, "[tao_sim]   %s\n", c.c_str());
+  }
+  pub.truth(sim);  // cycle 0, before the first SYNC: a scripted expert plans from it
   const tao::sim::RunResult r = tao::sim::run_episode(sim, bus, ro, hooks);
   const auto& n = bus.counters();
   std::fprintf(stderr,
@@ -296,6 +373,12 @@ int main(int argc, char** argv) {
                r.reason.c_str(), r.cycles, r.wall_s, r.wall_s > 0 ? sim.time_s() / r.wall_s : 0.0, n.cmd_ok, n.cmd_stale,
                sim.commands_missed_total(), n.frames_bad, r.lockstep_timeouts, r.deadline_misses,
                tao::sim::fault_names(sim.faults()).c_str(), sim.contacts_dropped_total());
+  if (const tao::sim::Task* t = sim.task()) {
+    const tao::sim::TaskOutcome& o = t->outcome();
+    std::fprintf(stderr, "[tao_sim] outcome: %s %s (%s %s = %.6g, threshold %.6g)%s%s\n", t->name(), status_name(o.status),
+                 o.code.empty() ? "-" : o.code.c_str(), o.criterion.c_str(), o.value, o.threshold,
+                 o.reason.empty() ? "" : ": ", o.reason.c_str());
+  }
   if (pub.lcm) lcm_destroy(pub.lcm);
   return static_cast<int>(r.exit);
 }

@@ -8,6 +8,7 @@
 #include <set>
 
 #include "tao/sim/task.hpp"
+#include "tao/sim/variant.hpp"
 #include "tao/strict_toml.hpp"
 
 namespace tao::sim {
@@ -93,6 +94,77 @@ class Reader {
     vec(t, where, "rpy", rpy, 3);
     *out = pose_from_xyz_rpy(xyz, rpy);
   }
+  // A task parameter: a number, a string, an array of numbers, or an array of equally long arrays of numbers.
+  void task_param(const toml::node& n, const std::string& f, TaskParam* out) {
+    double v = 0;
+    if (n.is_string()) {
+      out->is_text = fields_.string(n, f, &out->text);
+    } else if (st::number(n, &v)) {
+      const st::Range finite;
+      if (fields_.number(n, f, "", &v, &finite)) out->values.push_back(v);
+    } else if (const toml::array* a = n.as_array()) {
+      const st::Range finite;
+      for (size_t i = 0; i < a->size(); ++i) {
+        const std::string fi = f + "[" + std::to_string(i) + "]";
+        if (const toml::array* row = a->get(i)->as_array()) {
+          if (i == 0) out->cols = row->size();
+          if (row->size() != out->cols || out->cols == 0)
+            return error(fi, "rows of " + std::to_string(out->cols) + " numbers expected, got " + std::to_string(row->size()));
+          for (size_t j = 0; j < row->size(); ++j)
+            if (fields_.number(*row->get(j), fi + "[" + std::to_string(j) + "]", "", &v, &finite)) out->values.push_back(v);
+        } else if (out->cols > 0) {
+          return error(fi, "expected an array (a row), got " + st::type_name(*a->get(i)));
+        } else if (fields_.number(*a->get(i), fi, "", &v, &finite)) {
+          out->values.push_back(v);
+        }
+      }
+    } else {
+      error(f, "expected a number, a string or an array of numbers, got " + st::type_name(n));
+    }
+  }
+  // A [[task.id]] (id: ranges [lo, hi]) or [[task.ood]] (values) entry: param(s), one of add / scale / set, gain.
+  void vary(const toml::table& t, const std::string& w, bool id, VaryEntry* e) {
+    keys(t, w, {"param", "add", "scale", "set", "gain"});
+    if (const toml::node* p = t.get("param")) {
+      if (p->is_string()) {
+        std::string s;
+        if (fields_.string(*p, w + ".param", &s)) e->params.push_back(s);
+      } else {
+        list(t, w, "param", &e->params);
+      }
+    }
+    if (e->params.empty()) return error(w + ".param", "missing (a parameter path or an array of them)");
+    const char* ops[] = {"add", "scale", "set"};
+    int found = 0;
+    for (int i = 0; i < 3; ++i) {
+      const toml::node* v = t.get(ops[i]);
+      if (!v) continue;
+      ++found;
+      e->op = static_cast<VaryEntry::Op>(i);
+      const std::string f = w + "." + ops[i];
+      const st::Range finite;
+      if (!id && v->is_string() && e->op == VaryEntry::Op::kSet) {
+        e->is_text = fields_.string(*v, f, &e->text);
+      } else if (id) {
+        double lh[2] = {0, 0};
+        if (fields_.numbers(*v, f, 2, "", lh, &finite)) {
+          if (lh[0] > lh[1]) error(f, "a range [lo, hi] with lo <= hi");
+          e->lo = lh[0];
+          e->hi = lh[1];
+        }
+      } else if (fields_.number(*v, f, "", &e->lo, &finite)) {
+        e->hi = e->lo;
+      }
+    }
+    if (found != 1) return error(w, "exactly one of add, scale, set");
+    e->gains.assign(e->params.size(), 1.0);
+    if (t.get("gain")) {
+      if (e->op != VaryEntry::Op::kAdd) return error(w + ".gain", "only with add");
+      e->gains.clear();
+      list(t, w, "gain", &e->gains);
+      if (e->gains.size() != e->params.size()) error(w + ".gain", "one gain per param");
+    }
+  }
   const toml::table* table(const toml::table& t, const std::string& where, const char* key) {
     const toml::node* n = t.get(key);
     return n ? fields_.table(*n, st::key_path(where, key)) : nullptr;
@@ -146,8 +218,8 @@ bool load_scene_text(const std::string& text, const std::string& path, SceneSpec
   sc.has_robot = root.contains("robot");
   if (const toml::table* t = r.table(root, "", "robot")) {
     RobotSpec& rb = sc.robot;
-    r.keys(*t, "robot", {"urdf", "arm", "tool", "actuated", "flange_link", "ft_joint", "ft_frame_link", "ft_model", "locked",
-                         "q0", "material", "base_xyz", "base_rpy"});
+    r.keys(*t, "robot", {"urdf", "arm", "tool", "tool_material", "actuated", "flange_link", "ft_joint", "ft_frame_link",
+                         "ft_model", "locked", "q0", "material", "base_xyz", "base_rpy"});
     r.str(*t, "robot", "urdf", &rb.urdf);
     rb.urdf = resolve(base, rb.urdf);
     static const char* const kArms[] = {"right", "left"};
@@ -167,6 +239,7 @@ bool load_scene_text(const std::string& text, const std::string& path, SceneSpec
     r.choice(*t, "robot", "ft_model", kFtModels, &ft_model);
     rb.ft_model = static_cast<FtModel>(ft_model);
     r.str(*t, "robot", "material", &rb.material);
+    r.str(*t, "robot", "tool_material", &rb.tool_material);
     r.list(*t, "robot", "actuated", &rb.actuated);
     if (const toml::table* l = r.table(*t, "robot", "locked"))
       for (const auto& [k, v] : *l) {
@@ -278,12 +351,36 @@ bool load_scene_text(const std::string& text, const std::string& path, SceneSpec
     sc.perturbations.push_back(p);
   });
   if (const toml::table* t = r.table(root, "", "task")) {
-    r.keys(*t, "task", {"name"});
+    r.keys(*t, "task", {"name", "instruction", "firmware_tool", "params", "id", "ood"});
     const std::vector<const char*>& names = task_names();
     int task = -1;
     if (const toml::node* n = t->get("name")) r.choice(*n, "task.name", names, &task);
     else r.error("task.name", "missing (one of the tasks: " + st::quoted_list(names.data(), names.size()) + ")");
     if (task >= 0) sc.task.name = names[static_cast<size_t>(task)];
+    r.str(*t, "task", "instruction", &sc.task.instruction);
+    r.str(*t, "task", "firmware_tool", &sc.task.firmware_tool);
+    if (const toml::table* p = r.table(*t, "task", "params"))
+      for (const auto& [k, v] : *p) r.task_param(v, "task.params." + std::string(k.str()), &sc.task.params[std::string(k.str())]);
+    for (const char* list : {"id", "ood"}) {
+      const toml::node* n = t->get(list);
+      if (!n) continue;
+      const std::string where = std::string("task.") + list;
+      const toml::array* a = n->as_array();
+      if (!a) {
+        r.error(where, "expected [[" + where + "]] tables, got " + st::type_name(*n));
+        continue;
+      }
+      for (size_t i = 0; i < a->size(); ++i) {
+        const std::string w = where + "[" + std::to_string(i) + "]";
+        if (const toml::table* e = r.table(*a, w, i))
+          r.vary(*e, w, list[0] == 'i', list[0] == 'i' ? &sc.task.id.emplace_back() : &sc.task.ood.emplace_back());
+      }
+    }
+    // The task checks its own parameters (names, ranges): a bad one is an error of the scene file.
+    if (task >= 0 && r.ok()) {
+      std::string terr;
+      if (!make_task(sc.task.name)->configure(sc.task, &terr)) r.error("task", terr);
+    }
   }
   // A pump is the pump task's object (its spring head and outcome are the task's process model): one pump,
   // in a scene that names the task.
@@ -300,6 +397,12 @@ bool load_scene_text(const std::string& text, const std::string& path, SceneSpec
     r.boolean(*t, "episode", "end_on_outcome", &sc.end_on_outcome);
     r.integer(*t, "episode", "cmd_timeout_cycles", &sc.cmd_timeout_cycles, 1, 1000000);
     r.num(*t, "episode", "lockstep_timeout_s", &sc.lockstep_timeout_s, 1e-3, 3600);
+  }
+  // Every parameter path of [[task.id]] / [[task.ood]] must name something: try them once (seed 0).
+  if (r.ok() && !(sc.task.id.empty() && sc.task.ood.empty())) {
+    SceneSpec probe = sc;
+    std::string verr;
+    if (!apply_variant(&probe, Variant::kOod, 0, &verr)) r.error("task", verr);
   }
   if (!r.ok()) {
     if (err) *err = r.message();

@@ -119,8 +119,16 @@ bool Sim::init(const SceneSpec& scene, uint64_t seed, std::string* err) {
       if (err) *err = "robot material '" + rb.material + "' unknown";
       return false;
     }
+    int tool_material = robot_material_;
+    if (!rb.tool_material.empty() && (tool_material = materials_.find(rb.tool_material)) < 0) {
+      if (err) *err = "robot tool_material '" + rb.tool_material + "' unknown";
+      return false;
+    }
     tags_.push_back(GeomTag{-1, robot_material_});
-    for (dGeomID g : model_.geoms()) dGeomSetData(g, &tags_.back());
+    GeomTag* robot_tag = &tags_.back();
+    tags_.push_back(GeomTag{-1, tool_material});
+    GeomTag* tool_tag = &tags_.back();
+    for (dGeomID g : model_.geoms()) dGeomSetData(g, model_.is_tool_geom(g) ? tool_tag : robot_tag);
     std::vector<double> q0(static_cast<size_t>(model_.num_joints()), 0.0);
     if (!rb.q0.empty() && rb.q0.size() != q0.size()) {
       if (err) *err = "robot.q0 has " + std::to_string(rb.q0.size()) + " values, the arm " + std::to_string(q0.size()) + " joints";
@@ -137,6 +145,7 @@ bool Sim::init(const SceneSpec& scene, uint64_t seed, std::string* err) {
     if (err) *err = "unknown task '" + scene.task.name + "'";
     return false;
   }
+  if (task_ && !task_->configure(scene.task, err)) return false;
   if (!build_objects(err)) return false;
   for (dBodyID b : model_.bodies()) bodies_.push_back(b);
   for (const auto& o : objs_)
@@ -145,7 +154,14 @@ bool Sim::init(const SceneSpec& scene, uint64_t seed, std::string* err) {
   saved_.resize(bodies_.size());
   contacts_.init(world_, contact_group_, &materials_, scene.robot_contact_patch, scene.joint_cfm, h_);
   obj_state_.resize(objs_.size());
-  for (size_t i = 0; i < objs_.size(); ++i) obj_state_[i].name = objs_[i].spec.name;
+  for (size_t i = 0; i < objs_.size(); ++i) {
+    obj_state_[i].name = objs_[i].spec.name;
+    obj_state_[i].size = objs_[i].spec.size;
+    obj_state_[i].mass = objs_[i].body ? objs_[i].spec.mass : 0.0;
+  }
+  read_object_states();
+  if (task_ && !task_->begin(*this, err)) return false;
+  if (task_) task_->truth(&obj_state_);  // the task's fields from the start (cycle 0's truth)
   cycle_ = 0;
   emit(Event::kStart, "scene " + scene.name);
   return true;
@@ -183,6 +199,7 @@ bool Sim::build_objects(std::string* err) {
     for (const auto& p : scene_.perturbations)
       if (p.kind == "pose_noise" && p.object == spec.name)
         for (int k = 0; k < 3; ++k) pose.translation()[k] += p.xyz_sigma[k] * rng_.gaussian();
+    o.pose = pose;
     const int index = static_cast<int>(objs_.size());
     tags_.push_back(GeomTag{index, mat});
     GeomTag* tag = &tags_.back();
@@ -421,18 +438,7 @@ void Sim::step(const Command* cmd, bool estop_active) {
     const dReal* v[4] = {dBodyGetPosition(b), dBodyGetQuaternion(b), dBodyGetLinearVel(b), dBodyGetAngularVel(b)};
     for (int k = 0; k < 4; ++k) finite = finite && std::isfinite(v[k][0] + v[k][1] + v[k][2] + (k == 1 ? v[k][3] : 0.0));
   }
-  for (size_t i = 0; i < objs_.size(); ++i) {
-    const Obj& o = objs_[i];
-    ObjectState& s = obj_state_[i];
-    if (o.body) {
-      s.pose = pose_from_body(o.body);
-      const dReal* v = dBodyGetLinearVel(o.body);
-      s.v = Eigen::Vector3d(v[0], v[1], v[2]);
-      finite = finite && s.pose.translation().allFinite() && s.v.allFinite();
-    } else {
-      s.pose = o.spec.pose;
-    }
-  }
+  finite = read_object_states() && finite;
   if (task_) {  // the process state follows the physics, diverged or not (its truth shows what happened)
     task_->update(*this);
     task_->truth(&obj_state_);
@@ -468,6 +474,23 @@ void Sim::step(const Command* cmd, bool estop_active) {
     emit(Event::kEnd, "duration limit");
     done_ = true;
   }
+}
+
+bool Sim::read_object_states() {
+  bool finite = true;
+  for (size_t i = 0; i < objs_.size(); ++i) {
+    const Obj& o = objs_[i];
+    ObjectState& s = obj_state_[i];
+    if (o.body) {
+      s.pose = pose_from_body(o.body);
+      const dReal* v = dBodyGetLinearVel(o.body);
+      s.v = Eigen::Vector3d(v[0], v[1], v[2]);
+      finite = finite && s.pose.translation().allFinite() && s.v.allFinite();
+    } else {
+      s.pose = o.pose;
+    }
+  }
+  return finite;
 }
 
 void Sim::report_task(TaskOutcome::Status before) {

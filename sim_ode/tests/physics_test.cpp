@@ -356,32 +356,13 @@ TEST(Physics, TheErpCfmMappingIsTheSpringDamperOfTheOdeManual) {
   EXPECT_NEAR(p.erp / (1e-3 * p.cfm), 2000.0, 1e-9);
 }
 
-// Press the pump head with a free pusher and a constant force; returns the events.
+// Press the pump head with a free pusher, the force ramped over 0.5 s like a hand pressing, not an impact (whose
+// spike would be "too hard" by itself); returns the events.
 std::vector<Event> press_pump(double force_N, double* travel) {
-  SceneSpec sc = load("pump.toml");
-  sc.has_robot = false;
-  sc.end_on_outcome = false;
-  ObjectSpec pusher;
-  pusher.name = "pusher";
-  pusher.kind = ObjectKind::kBox;
-  pusher.size = Eigen::Vector3d(0.04, 0.04, 0.01);
-  pusher.fixed = false;
-  pusher.mass = 0.01;  // 0.1 N of weight on top of the push
-  pusher.material = "steel";
-  pusher.pose.translation() = Eigen::Vector3d(0.5, -0.5, 0.48 + 0.005);
-  sc.objects.push_back(pusher);
-  Sim s;
-  std::string err;
-  EXPECT_TRUE(s.init(sc, 1, &err)) << err;
-  std::vector<Event> ev;
-  for (int k = 0; k < 2000; ++k) {
-    // Ramp the push over 0.5 s like a hand pressing, not an impact (whose spike would be "too hard" by itself).
-    s.set_external_force(1, Eigen::Vector3d(0, 0, -force_N * std::min(1.0, k / 500.0)));
-    s.step(nullptr, false);
-    for (const auto& e : s.take_events()) ev.push_back(e);
-  }
-  *travel = s.objects()[0].pump_travel;
-  return ev;
+  test::PumpBench b;
+  b.run(2000, [&](int k) { return force_N * std::min(1.0, k / 500.0); });
+  *travel = b.travel();
+  return b.events;
 }
 
 bool has(const std::vector<Event>& ev, Event::Kind k, const std::string& word) {

@@ -21,7 +21,7 @@ std::string write_tmp(const std::string& text) {
 }
 
 TEST(Scene, EveryShippedSceneLoadsAndBuilds) {
-  for (const char* name : {"table.toml", "compliant_surface.toml", "pump.toml"}) {
+  for (const char* name : {"table.toml", "compliant_surface.toml", "tasks/pump.toml", "tasks/wipe.toml"}) {
     SceneSpec sc;
     std::string err;
     ASSERT_TRUE(load_scene(kScenes + name, &sc, &err)) << name << ": " << err;
@@ -84,11 +84,11 @@ TEST(Scene, BrokenFilesAreRefusedWithTheKeyInTheMessage) {
 TEST(Scene, SeededMutationsOfASceneFileNeverCrashTheLoaderOrTheBuilder) {
   // A small fuzz: flip, drop and duplicate bytes of a real scene file; every result must be a clean accept or
   // a refusal with a message (the ASan+UBSan build runs this too). Accepted ones must also build and step.
-  std::ifstream f(kScenes + "pump.toml");
+  std::ifstream f(kScenes + "tasks/wipe.toml");  // a task scene: its [task] tables are fuzzed too
   std::string base((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
   ASSERT_FALSE(base.empty());
   // The mutants live in the temp dir: make the scene's relative URDF paths absolute first.
-  for (size_t at; (at = base.find("\"../../")) != std::string::npos;) base.replace(at, 7, "\"" TAO_SOURCE_DIR "/");
+  for (size_t at; (at = base.find("\"../../../")) != std::string::npos;) base.replace(at, 10, "\"" TAO_SOURCE_DIR "/");
   Rng rng(2024);
   int refused = 0, accepted = 0;
   for (int trial = 0; trial < 150; ++trial) {

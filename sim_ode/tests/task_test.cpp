@@ -15,34 +15,7 @@ using test::kScenes;
 using test::load;
 constexpr double kG = 9.81;
 
-// The pump scene without the arm, a free 10 g pusher on the head; push(k) [N, down] per period k.
-struct PumpBench {
-  Sim s;
-  std::vector<Event> events;
-  explicit PumpBench(double duration_s = 10.0) {
-    SceneSpec sc = load("pump.toml");
-    sc.has_robot = false;
-    sc.end_on_outcome = false;
-    sc.duration_s = duration_s;
-    sc.objects.push_back(test::free_box("pusher", Eigen::Vector3d(0.04, 0.04, 0.01), 0.01, "steel",
-                                        Eigen::Vector3d(0.5, -0.5, 0.48 + 0.005)));
-    std::string err;
-    EXPECT_TRUE(s.init(sc, 1, &err)) << err;
-  }
-  template <class Push>
-  void run(int periods, Push push) {
-    for (int k = 0; k < periods && !s.done(); ++k) {
-      s.set_external_force(1, Eigen::Vector3d(0, 0, -push(k)));
-      s.step(nullptr, false);
-      for (const auto& e : s.take_events()) events.push_back(e);
-    }
-  }
-  int count(Event::Kind kind) const {
-    int n = 0;
-    for (const auto& e : events) n += e.kind == kind;
-    return n;
-  }
-};
+using test::PumpBench;
 
 // A hand's press: ramped over 0.5 s (an impact's spike would be "too hard" by itself), held, then let go.
 double press(int k, double force_N, int release_at) {
@@ -52,7 +25,7 @@ double press(int k, double force_N, int release_at) {
 TEST(Task, AScenesTaskIsTheOneItNamesAndPhysicsScenesHaveNone) {
   Sim pump, table;
   std::string err;
-  ASSERT_TRUE(pump.init(load("pump.toml"), 0, &err)) << err;
+  ASSERT_TRUE(pump.init(load("tasks/pump.toml"), 0, &err)) << err;
   ASSERT_NE(pump.task(), nullptr);
   EXPECT_STREQ(pump.task()->name(), "pump");
   EXPECT_EQ(pump.task()->outcome().status, TaskOutcome::Status::kPending);
@@ -77,7 +50,7 @@ TEST(Task, ThePumpsSuccessIsItsTravelAndItBecomesFinalWhenTheHeadIsReleased) {
   const double v_ramp = 13.0 / 0.5 / 800.0, omega = std::sqrt(800.0 / 0.06);
   EXPECT_GE(o.value, travel - 1e-5);
   EXPECT_LE(o.value, travel + v_ramp / omega);
-  EXPECT_GE(o.value, b.s.objects()[0].pump_travel);
+  EXPECT_GE(o.value, b.travel());
   ASSERT_EQ(b.count(Event::kSuccess), 1);
   EXPECT_EQ(b.events.back().reason, o.reason);
   EXPECT_NE(o.reason.find("pump: dispensed (travel 10."), std::string::npos) << o.reason;
@@ -105,20 +78,26 @@ TEST(Task, PressingThePumpTooHardIsAFinalFailureThatNamesTheForce) {
   EXPECT_EQ(b.events.back().reason, o.reason);
 }
 
-TEST(Task, APressBelowThePreloadLeavesTheOutcomePendingToTheDurationLimit) {
+TEST(Task, APressThatNeverReachesTheDispensingTravelIsNotPressedAtTheDurationLimit) {
   PumpBench b(1.0);
   b.run(2000, [](int k) { return press(k, 3.0, 100000); });  // 3 N < 4 N preload: the head does not move
   EXPECT_TRUE(b.s.done());
-  EXPECT_EQ(b.s.task()->outcome().status, TaskOutcome::Status::kPending);
-  EXPECT_LT(b.s.task()->outcome().value, 1e-4);
-  ASSERT_FALSE(b.events.empty());
+  const TaskOutcome& o = b.s.task()->outcome();
+  EXPECT_EQ(o.status, TaskOutcome::Status::kFailure);
+  EXPECT_EQ(o.code, "not_pressed");
+  EXPECT_TRUE(o.final);
+  EXPECT_EQ(o.criterion, "head travel [m]");
+  EXPECT_LT(o.value, 1e-4);
+  ASSERT_GE(b.events.size(), 2u);
   EXPECT_EQ(b.events.back().kind, Event::kEnd);
   EXPECT_EQ(b.events.back().reason, "duration limit");
-  EXPECT_EQ(b.count(Event::kSuccess) + b.count(Event::kFailure), 0);
+  EXPECT_EQ(b.events[b.events.size() - 2].kind, Event::kFailure);
+  EXPECT_NE(b.events[b.events.size() - 2].reason.find("not pressed far enough"), std::string::npos);
+  EXPECT_EQ(b.count(Event::kSuccess), 0);
 }
 
 std::string pump_text() {
-  std::ifstream f(kScenes + "pump.toml");
+  std::ifstream f(kScenes + "tasks/pump.toml");
   return std::string((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
 }
 
@@ -132,8 +111,8 @@ TEST(Task, TheSceneFileAndItsTaskMustAgree) {
   std::string two = pump;
   two.insert(two.find("[task]"), "[[object]]\nname = \"pump2\"\nkind = \"pump\"\nsize = [0.06, 0.06, 0.08]\n\n");
   const Case cases[] = {
-      {no_task, "object[0].kind: a pump needs [task] name = \"pump\""},
-      {two, "object[1].kind: the pump task runs one pump"},
+      {no_task, "object[1].kind: a pump needs [task] name = \"pump\""},
+      {two, "object[2].kind: the pump task runs one pump"},
       {"[task]\nname = \"juggle\"\n", "task.name: \"juggle\": allowed \"pump\""},
       {"[task]\n", "task.name: missing"},
       {"[task]\nname = \"pump\"\n", "task.name: the pump task needs an object of kind \"pump\""},
@@ -145,7 +124,7 @@ TEST(Task, TheSceneFileAndItsTaskMustAgree) {
     EXPECT_NE(err.find(c.must_mention), std::string::npos) << "message '" << err << "'";
   }
   // Built in code (tests, tools) without a task: the Sim refuses the pump as well.
-  SceneSpec sc = load("pump.toml");
+  SceneSpec sc = load("tasks/pump.toml");
   sc.task.name.clear();
   Sim s;
   std::string err;
@@ -156,8 +135,8 @@ TEST(Task, TheSceneFileAndItsTaskMustAgree) {
 TEST(Task, ASceneFromTextIsTheSameAsFromItsFileAndNonAsciiIsRefused) {
   SceneSpec a, b;
   std::string err;
-  ASSERT_TRUE(load_scene(kScenes + "pump.toml", &a, &err)) << err;
-  ASSERT_TRUE(load_scene_text(pump_text(), kScenes + "pump.toml", &b, &err)) << err;
+  ASSERT_TRUE(load_scene(kScenes + "tasks/pump.toml", &a, &err)) << err;
+  ASSERT_TRUE(load_scene_text(pump_text(), kScenes + "tasks/pump.toml", &b, &err)) << err;
   EXPECT_EQ(a.task.name, "pump");
   EXPECT_EQ(b.task.name, a.task.name);
   EXPECT_EQ(b.robot.urdf, a.robot.urdf);  // relative paths resolve against `path` alike

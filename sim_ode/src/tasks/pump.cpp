@@ -5,10 +5,11 @@
 // travel_max = the bottom stop). A spring-damper pushes it up: F = spring_k (preload + travel) + spring_c
 // d(travel)/dt along +z, so the head starts to move at spring_k preload (4 N for the shipped pump).
 // Dispensed-liquid proxy: the travel reaching dispense_travel.
-// Outcome (PumpSpec): success "dispensed" once travel >= dispense_travel; failure "too hard" as soon as the
+// Outcome (PumpSpec): success "dispensed" once travel >= dispense_travel; failure "too_hard" as soon as the
 // contact force pressing the head along its travel exceeds force_limit (at any time, also after dispensing: the
 // press must stay gentle); final at that failure, or after the success once the head is released again (travel
-// back under half the dispense travel).
+// back under half the dispense travel). At the episode's end a press that never reached the dispensing travel
+// is the failure "not_pressed" (criterion: the deepest travel). c_t: the robot (its pad) touches the head.
 #include <sstream>
 
 #include "tao/sim/sim.hpp"
@@ -63,8 +64,10 @@ class PumpTask final : public Task {
 
   void update(const Sim& sim) override {
     if (!slider_) return;
+    const ObjectState& head = sim.objects()[static_cast<size_t>(index_)];
     travel_m_ = -dJointGetSliderPosition(slider_);
-    force_N_ = -axis_w_.dot(sim.objects()[static_cast<size_t>(index_)].force);
+    force_N_ = -axis_w_.dot(head.force);
+    contact_ = head.robot_contact;
   }
 
   void truth(std::vector<ObjectState>* objects) const override {
@@ -72,6 +75,19 @@ class PumpTask final : public Task {
     ObjectState& s = (*objects)[static_cast<size_t>(index_)];
     s.pump_travel = travel_m_;
     s.pump_force = force_N_;
+    s.size = p_.head_size;  // the object's truth is its head (pose, size, mass)
+    s.mass = p_.head_mass;
+  }
+
+  void finish() override {
+    if (!slider_ || outcome_.status != TaskOutcome::Status::kPending) {
+      outcome_.final = true;
+      return;
+    }
+    std::ostringstream msg;
+    msg << name_ << ": not pressed far enough (deepest travel " << outcome_.value * 1e3 << " mm < "
+        << p_.dispense_travel * 1e3 << " mm)";
+    decide(TaskOutcome::Status::kFailure, "not_pressed", msg.str(), true);
   }
 
   void evaluate() override {

@@ -7,5 +7,6 @@
 namespace tao::sim {
 
 std::unique_ptr<Task> make_pump_task();  // pump.cpp: Pressing Pump Head
+std::unique_ptr<Task> make_wipe_task();  // wipe.cpp: Wiping Whiteboard Marks
 
 }  // namespace tao::sim

@@ -63,6 +63,17 @@ class MaterialTable {
   std::vector<MaterialPair> pairs_;
 };
 
+// One contact point of the last physics step, read-only (Contacts::point): what a task's process model reads
+// (which geoms touch where, how deep, with what force). Robot patch contacts are the merged point (contact.hpp).
+struct ContactPoint {
+  dGeomID g1 = nullptr, g2 = nullptr;  // g1 is the side with a body; `force` acts on it
+  int object1 = -1, object2 = -1;      // the geoms' scene objects, -1 = the robot (or its tool)
+  Eigen::Vector3d pos = Eigen::Vector3d::Zero();     // world [m]
+  Eigen::Vector3d normal = Eigen::Vector3d::Zero();  // ODE's contact normal, world, unit
+  double depth = 0.0;                  // penetration [m]
+  Eigen::Vector3d force = Eigen::Vector3d::Zero();   // on g1's side [N], world, last solve
+};
+
 // Collide bits: the robot's geoms are never tested against each other (adjacent links overlap by design).
 constexpr unsigned long kCategoryRobot = 1ul;
 constexpr unsigned long kCategoryEnv = 2ul;
@@ -102,6 +113,7 @@ class Contacts {
   size_t size() const { return recs_.size(); }  // contact points of the step
   uint64_t dropped_total() const { return dropped_; }  // points beyond the step's capacity (512), never solved
   Eigen::Vector3d force(size_t i) const;       // on contact i's side a (the one with a body) [N], world, last solve
+  ContactPoint point(size_t i) const;          // contact i of the last physics step (i < size())
   // The contact force on the tool's geoms [N] and its moment about the world origin [Nm], world frame.
   void tool_wrench(const Model& model, Eigen::Vector3d* f_w, Eigen::Vector3d* m_w) const;
   // Into each object's state: contact flags (or-ed), the total contact force and the deepest penetration.

@@ -25,6 +25,7 @@ struct RobotSpec {
   std::map<std::string, double> locked;  // movable joints held at a value [rad|m]
   std::vector<double> q0;      // initial joint positions [rad], one per actuated joint (default 0)
   std::string material = "steel";        // material of every robot geom
+  std::string tool_material;   // material of the tool's geoms (an eraser's felt); "" = `material`
   Pose T_world_base = Pose::Identity();
 };
 
@@ -61,9 +62,42 @@ struct PerturbationSpec {
   double t_start = 0.0, t_end = 0.0;                    // [s]
 };
 
-// The task the scene is (sim_ode/README.md "Tasks"): its process model and success criterion (tao/sim/task.hpp).
+// One of a task's own parameters ([task.params], read and checked by the task: Task::configure): a number,
+// an array of numbers, an array of arrays of numbers (flattened row-major, `cols` per row), or a string.
+struct TaskParam {
+  std::vector<double> values;
+  size_t cols = 0;               // arrays of arrays: the row length; 0 otherwise
+  std::string text;
+  bool is_text = false;
+};
+
+// One entry of the ID randomisation ([[task.id]]) or of the OOD perturbation ([[task.ood]]), applied to the
+// scene before the world is built (tao/sim/variant.hpp). `params` are parameter paths ("object.pump.z",
+// "material.felt.mu", "task.wear_work", "robot.tool": sim_ode/README.md "Variants"); one value (drawn once
+// per entry: linked parameters move together) goes to each, times its gain (add only).
+struct VaryEntry {
+  enum class Op { kAdd = 0, kScale = 1, kSet = 2 };
+  std::vector<std::string> params;
+  std::vector<double> gains;     // one per param (default 1)
+  Op op = Op::kAdd;
+  double lo = 0.0, hi = 0.0;     // id: uniform in [lo, hi]; ood: lo = hi = the value
+  std::string text;              // ood: set a text parameter (a tool URDF, a material name)
+  bool is_text = false;
+};
+
+// The task the scene is (sim_ode/README.md "Tasks"): its process model and success criterion (tao/sim/task.hpp),
+// its instruction, and the conditions of its trials as data.
 struct TaskSpec {
-  std::string name;              // "" = none (a physics scene: the episode ends at its duration); "pump"
+  std::string name;              // "" = none (a physics scene: the episode ends at its duration); task_names()
+  std::string instruction;       // the instruction text the policy gets
+  std::string firmware_tool;     // the tool the firmware's config names for this task (its TCP, gravity
+                                 // compensation); an OOD tool swap leaves it: the robot is not re-calibrated
+  std::map<std::string, TaskParam> params;  // [task.params]: the task's own parameters
+  std::vector<VaryEntry> id;     // [[task.id]]: the in-domain randomisation, drawn from the seed in file order
+  std::vector<VaryEntry> ood;    // [[task.ood]]: the out-of-domain perturbation, applied on top of id
+  // Set by apply_variant (variant.hpp): which variant the spec is and what was drawn ("param = value").
+  std::string variant = "nominal";
+  std::vector<std::string> conditions;
 };
 
 struct SceneSpec {

@@ -47,6 +47,8 @@ struct ObjectState {
   std::string name;
   Pose pose = Pose::Identity();            // object frame in the world (pump: the head)
   Eigen::Vector3d v = Eigen::Vector3d::Zero();  // linear velocity [m/s], world
+  Eigen::Vector3d size = Eigen::Vector3d::Zero();  // geometry (ObjectSpec::size; pump: the head's) [m]
+  double mass = 0.0;                       // [kg] (free bodies, the pump's head); 0 static
   bool in_contact = false;                 // any contact this period
   bool robot_contact = false;              // a contact with the robot or its tool this period
   Eigen::Vector3d force = Eigen::Vector3d::Zero();  // total contact force on the object [N], world
@@ -54,6 +56,8 @@ struct ObjectState {
   // The task's fields (Task::truth):
   double pump_travel = 0.0;                // pump: head compression [m]
   double pump_force = 0.0;                 // pump: contact force pressing the head along its travel [N]
+  double ink_left = 0.0;                   // wipe (board): target ink left, fraction of the initial [-]
+  double ink_box[4] = {0, 0, 0, 0};        // wipe: bounding box of the dirty target cells, board frame [m]
 };
 
 struct Event {
@@ -94,6 +98,7 @@ class Sim {
   uint64_t commands_rejected_total() const { return rejected_total_; }
   const std::vector<ObjectState>& objects() const { return obj_state_; }
   int contacts_last_step() const { return static_cast<int>(contacts_.size()); }  // contact points, last physics step
+  const Contacts& contacts() const { return contacts_; }  // the last physics step's contact points (point(i))
   uint64_t contacts_dropped_total() const { return contacts_.dropped_total(); }  // beyond a step's capacity
   const Task* task() const { return task_.get(); }  // the scene's task (its outcome()), nullptr if it has none
   int object_index(const std::string& name) const;
@@ -116,9 +121,11 @@ class Sim {
     ObjectSpec spec;
     dBodyID body = nullptr;
     dGeomID geom = nullptr;      // its main geom (a task's object: the one its task says, e.g. the pump's head)
+    Pose pose = Pose::Identity();  // where it was built (after pose noise): a static object's pose
     Eigen::Vector3d ext_force = Eigen::Vector3d::Zero();
   };
   void substep(double h);
+  bool read_object_states();  // poses and velocities into obj_state_; false if one is not finite
   void apply_forces();  // servo set-points, explicit forces (ODE clears them every step)
   void save_bodies();
   void restore_bodies();

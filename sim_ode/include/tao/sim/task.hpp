@@ -5,13 +5,18 @@
 // task is one file, sim_ode/src/tasks/<name>.cpp, registered in src/tasks/task.cpp.
 //
 // The Sim (sim.hpp) calls a task, in this order:
+//   load/init   configure()      the scene's [task] table: the task's own parameters ([task.params]), checked
+//                                (load_scene calls it too, so a bad parameter is an error of the scene file)
 //   init        build_object()   for every scene object of a kind the Sim does not build itself (ObjectKind::kPump),
 //                                in scene order: ODE's body and geom order, and with it the trajectory, are the
 //                                scene file's
+//               begin()          the world is built: find the task's objects among the scene's (by name), set up
+//                                the process state (cycle 0's truth shows it)
 //   each physics step, before the solve (a redone step again: sim.hpp)
 //               apply_forces()   the process model's force elements (ODE clears forces every step)
 //   each control period, after the physics
-//               update()         advance the process state from the period's physics (poses, contact forces)
+//               update()         advance the process state from the period's physics (poses, contact forces,
+//                                the contact points: Sim::contacts()); decides contact() (c_t)
 //               truth()          the task's fields of the objects' ground truth (sim_truth_t)
 //               evaluate()       the success criterion on that state -> outcome() (skipped when the physics
 //                                diverged: that period is a failure of the emulator, not of the task)
@@ -65,14 +70,49 @@ class ObjectBuilder {
   GeomTag* tag_;  // ODE keeps it as the geoms' data
 };
 
+// Strict reads of a task's [task.params] (TaskSpec::params): each key read at most once, with its range; done()
+// fails on a key no read asked for. Messages: "task.params.<key>: <problem>".
+class TaskParams {
+ public:
+  TaskParams(const TaskSpec& spec, std::string* err) : spec_(spec), err_(err) {}
+  // An optional number in [lo, hi] (absent: *out keeps its default).
+  bool number(const char* key, double* out, double lo, double hi);
+  // An optional array of exactly n numbers, each in [lo, hi].
+  bool numbers(const char* key, size_t n, double* out, double lo, double hi);
+  // An optional array of rows of `cols` numbers (flattened into *out, row-major).
+  bool rows(const char* key, size_t cols, std::vector<double>* out);
+  bool text(const char* key, std::string* out);
+  bool done();  // false with a message if a key was not read (unknown) or a read failed
+ private:
+  const TaskParam* get(const char* key);
+  bool fail(const std::string& key, const std::string& what);
+  const TaskSpec& spec_;
+  std::string* err_;
+  std::vector<std::string> read_;
+  bool ok_ = true;
+};
+
 class Task {
  public:
   virtual ~Task() = default;
   virtual const char* name() const = 0;
 
+  // The scene's [task] table (its params, already through the scene's variant): false with a message
+  // ("task.params.<key>: ...") on a parameter the task does not know or a bad value. Default: no parameters.
+  virtual bool configure(const TaskSpec& spec, std::string* err) {
+    TaskParams p(spec, err);
+    return p.done();
+  }
+
   // Build scene object `index` (its spec; `pose` = the spec's pose after the scene's pose noise). False with a
   // message for an object the task cannot run (a kind it does not know, one object too many).
   virtual bool build_object(int index, const ObjectSpec& spec, const Pose& pose, ObjectBuilder* b, std::string* err) = 0;
+  // The world is built (sim.objects(), sim.scene()): false with a message if the scene lacks what the task needs.
+  virtual bool begin(const Sim& sim, std::string* err) {
+    (void)sim;
+    (void)err;
+    return true;
+  }
   // Each physics step: add the process model's forces and torques (dBodyAddForce, dJointAdd*).
   virtual void apply_forces(const Sim& sim) { (void)sim; }
   // Each control period, after the physics: the process state from sim's state (objects(), model(), time_s()).
@@ -85,9 +125,14 @@ class Task {
   virtual void finish() {}
 
   const TaskOutcome& outcome() const { return outcome_; }
+  // c_t: the task-relevant contact of the last period (pad on the pump head, eraser on the board, ...), as
+  // update() decided it from the period's contacts. Ground truth (sim_truth_t.task_contact), never an input of
+  // the policy.
+  bool contact() const { return contact_; }
 
  protected:
   TaskOutcome outcome_;
+  bool contact_ = false;
 };
 
 // The task of this name (nullptr if there is none) and the names there are.
