@@ -185,7 +185,7 @@ bool apply_variant(SceneSpec* sc, Variant v, uint64_t seed, std::string* err) {
         *t.text = e.text;
         if (t.text_is_path && !e.text.empty() && !std::filesystem::path(e.text).is_absolute())
           *t.text = (std::filesystem::path(sc->path).parent_path() / e.text).lexically_normal().string();
-        sc->task.conditions.push_back(path + " = \"" + e.text + "\"");
+        sc->task.conditions.push_back(path + " = \"" + e.text + "\"" + (ood ? " (ood)" : ""));
         continue;
       }
       const double x = e.op == VaryEntry::Op::kAdd ? value * e.gains[i] : value;

@@ -36,7 +36,7 @@ class WipeExpert(Expert):
     task = "wipe"
     MISTAKES = {
         "light": ("insufficient_pressure", "wipes with 3 N, under the felt's threshold pressure over its area"),
-        "lift_off": ("lost_contact", "after the first pass, wipes 1.5 cm above the board"),
+        "lift_off": ("lost_contact", "touches the board, then makes its strokes 1.5 cm above it"),
     }
 
     def plan(self, state, truth, p0, R0) -> Plan:
@@ -118,11 +118,12 @@ class WipeExpert(Expert):
             if np.linalg.norm(p_now - a) > 1e-6:  # to the next column's start, pressing
                 pl.move(a, max(0.4, np.linalg.norm(p_now - a) / self.v_stroke), wrench=constant(f), gate=True,
                         label="shift")
-            if self.mistake == "lift_off" and k >= 1:
+            if self.mistake == "lift_off":
                 lift = self.n * (self.depth + 0.015)
-                pl.move(a + lift, 0.3, wrench=constant(np.zeros(6)), gate=False, label="lift (mistake)")
-                pl.move(e + lift, np.linalg.norm(e - a) / self.v_stroke, gate=False, label="air pass (mistake)")
-                pl.move(a + lift, np.linalg.norm(e - a) / self.v_stroke, gate=False, label="air pass (mistake)")
+                if k == 0:  # let go of the board compliantly (gate on, F_d -> 0 while rising), then in the air
+                    pl.move(a + lift, 0.5, wrench=ramp(f, np.zeros(6)), gate=True, label="lift (mistake)")
+                pl.move(e + lift, np.linalg.norm(e - a) / self.v_stroke, wrench=constant(np.zeros(6)), gate=False,
+                        label="air pass (mistake)")
                 continue
             pl.move(e, np.linalg.norm(e - a) / self.v_stroke, wrench=self.stroke_wrench(a, e), gate=True,
                     label="stroke")
