@@ -170,7 +170,8 @@ def sim_argv(a, scene: str, out_dir: str) -> list[str]:
             "--lockstep-timeout-ms", str(a.chunk_wait_ms + 2000),
             # A task's truth on the states' cycles: the expert plans from exactly the state's physics.
             "--truth-every", str(STATE_EVERY if task else 10), "--quiet"] + \
-        (["--task", task, "--variant", a.variant] if task else [])
+        (["--task", task, "--variant", a.variant] if task else []) + \
+        (["--cameras", a.cameras] if a.cameras else [])
 
 
 def policy_argv(a, out_dir: str) -> list[str]:
@@ -349,6 +350,9 @@ def main(argv=None) -> int:
     ap.add_argument("--policy-arg", action="append", default=[], help="extra argument of the chunk source (repeatable)")
     ap.add_argument("--expert-seed", type=int, default=None, help="the expert's variation seed (default --seed)")
     ap.add_argument("--mistake", default=None, help="the expert's deliberately wrong motion (tests; tao_experts)")
+    ap.add_argument("--cameras", default=None,
+                    help="the emulator's cameras: 'all', 'off' or a list (default: tao_sim's, all); off when only "
+                         "the outcome matters (the physics does not depend on them)")
     ap.add_argument("--arms", choices=["right", "both"], default="right")
     ap.add_argument("--can-left", default="udp:vcan1", help="bus of the left arm (--arms both)")
     ap.add_argument("--scene-left", default=os.path.join(SCENES, "left_free.toml"))

@@ -56,6 +56,7 @@ def episode(tmp_root: str, task: str, seed: int, variant: str = "id", mistake: s
         out = os.path.join(tmp_root, f"{task}-{variant}-{seed}-{mistake or 'expert'}-{repeat}")
         argv = [sys.executable, HIL_RUN, "--task", task, "--variant", variant, "--seed", str(seed), "--out", out]
         argv += ["--mistake", mistake] if mistake else []
+        argv += ["--cameras", "off"]  # outcomes only (the physics does not depend on the cameras): faster CI
         p = subprocess.run(argv, capture_output=True, text=True, timeout=timeout, cwd=ROOT)
         _cache[key] = Run(out, p.returncode, p.stdout + p.stderr)
     return _cache[key]
