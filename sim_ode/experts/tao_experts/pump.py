@@ -6,11 +6,12 @@ Plan (from the first truth: the head's pose and size), all times from the first 
   free     q0 -> via a bowed waypoint -> above the head (2.5-4.5 cm), aiming a few mm off (a person's first
            estimate), then a short correction onto the head's centre
   descend  gate on a little above the head; the tool centre's reference sinks to `anchor_depth` below the head's
-           top while F_d,z ramps 0 -> F_press (16.5-20 N: above the 15.4 N the stiffest ID spring needs at the
-           dispensing travel, 5 N under the 25 N limit); the admittance finds the head wherever it is
+           top while F_d,z ramps 0 -> F_press (16.5-19 N: above the 15.4 N the stiffest ID spring needs at the
+           dispensing travel, 6 N under the 25 N limit) over 1.3-1.8 s (slowly enough that the head meets its
+           stop with ~2-3 N of overshoot); the admittance finds the head wherever it is
   hold     F_press for 0.4-0.9 s: the head sits on its stop or just above it
   release  F_d -> 0, the reference rises above the head (gate still on: the spring pushes the pad up), gate off
-Everything that varies (speed, waypoints, aim error, force, hold) is drawn from --seed in that order.
+Everything that varies (speed, waypoints, aim error, force, ramp, hold) is drawn from --seed in that order.
 """
 from __future__ import annotations
 
@@ -39,7 +40,8 @@ class PumpExpert(Expert):
         bow = rng.uniform(-0.015, 0.015, size=2)           # the free motion's path: a bowed waypoint
         above = rng.uniform(0.025, 0.045)                  # approach height over the head [m]
         aim = np.clip(rng.normal(0.0, 0.004, size=2), -0.008, 0.008)  # first estimate of the head's centre [m]
-        f_press = rng.uniform(16.5, 20.0)                  # press force [N]
+        f_press = rng.uniform(16.5, 19.0)                  # press force [N]
+        t_ramp = rng.uniform(1.3, 1.8)                     # force ramp [s]: the head meets its stop gently
         hold = rng.uniform(0.4, 0.9)                       # [s]
         yaw = rng.uniform(-0.14, 0.14)                     # the pad's turn about the vertical [rad]
         if self.mistake == "too_hard":
@@ -59,7 +61,7 @@ class PumpExpert(Expert):
         p_gate = np.array([top[0], top[1], top[2] + 0.01])
         pl.move(p_gate, (above - 0.01) / 0.04 / speed, label="approach")
         f = np.array([0, 0, f_press, 0, 0, 0.0])
-        pl.move(np.array([top[0], top[1], top[2] - self.anchor_depth]), 0.9 / speed, wrench=ramp(np.zeros(6), f),
+        pl.move(np.array([top[0], top[1], top[2] - self.anchor_depth]), t_ramp, wrench=ramp(np.zeros(6), f),
                 gate=True, label="press")
         pl.hold(hold, wrench=constant(f), gate=True, label="hold")
         pl.hold(0.4, wrench=ramp(f, np.zeros(6)), gate=True, label="release")
