@@ -257,6 +257,8 @@ def run(a) -> dict:
             if now > a.timeout:
                 status = {"ok": False, "failed": "runner", "reason": f"episode did not end within {a.timeout} s"}
                 break
+    except (OSError, RuntimeError) as e:  # a process that could not start (missing or busy binary, no "listening")
+        status = {"ok": False, "failed": procs[-1].name if procs else "runner", "reason": f"start-up: {e}"}
     finally:
         # The firmware first (SIGTERM: safe HOLD command, flushes its log), then the rest.
         order = sorted(procs, key=lambda p: 0 if p.name == "firmware" else 1)
