@@ -230,12 +230,19 @@ def test_an_image_shows_the_physics_state_of_the_cycle_it_carries(tmp_path):
     """The emulator's CSV log has the joint angles after each period; tao_render at the angles of cycle k gives
     the image stamped k (to a few edge pixels), not the image of the frame before or after."""
     log = tmp_path / "sim.csv"
-    frames, _ = lockstep(tmp_path, "state", table_scene(), 1, 250, log=log)
+    # A checkerboard of thin coloured tiles on the table under the tool: the wrist camera looks down at the plain
+    # table, which per-vertex lighting shades flat, so without texture 33 periods of motion may not change its view.
+    tiles = "".join(f"[[object]]\nname = \"tile{i}_{j}\"\nkind = \"box\"\nsize = [0.03, 0.03, 0.002]\n"
+                    f"xyz = [{0.38 + 0.04 * i:.2f}, {-0.66 + 0.04 * j:.2f}, 0.401]\nfixed = true\n"
+                    f"colour = {[0.9, 0.9, 0.9] if (i + j) % 2 else [0.1, 0.1, 0.1]}\n"
+                    for i in range(7) for j in range(9))
+    scene = table_scene(tiles)
+    frames, _ = lockstep(tmp_path, "state", scene, 1, 250, log=log)
     rows = np.genfromtxt(log, delimiter=",", names=True)
     for k in (66, 99, 132):  # the swing is fast here (cos(2 pi t) > 0.5): 33 periods move every view
         row = rows[rows["cycle"] == k][0]
         q = [float(row[f"q{j + 1}"]) for j in range(7)]
-        again = render(tmp_path, table_scene(), "--q", ",".join(repr(v) for v in q), "--cameras", "head,wrist_right")
+        again = render(tmp_path, scene, "--q", ",".join(repr(v) for v in q), "--cameras", "head,wrist_right")
         for cam in ("head", "wrist_right"):
             by = {f.cycle: f.rgb.astype(int) for f in frames[cam]}
             truth = again[cam].astype(int)
