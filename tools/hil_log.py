@@ -33,6 +33,7 @@ class Telemetry:
     cycle: np.ndarray       # (N,)
     t: np.ndarray           # (N,) firmware time [s]
     q: np.ndarray           # (N, 7) measured [rad]
+    qd: np.ndarray          # (N, 7) measured [rad/s]
     q_pos: np.ndarray       # (N, 7) nominal reference [rad]
     q_cmd: np.ndarray       # (N, 7) command [rad]
     wrench_ext: np.ndarray  # (N, 6) compensated, controller frame [N, Nm]
@@ -75,7 +76,7 @@ def read(path: str) -> FirmwareLog:
     for arm, msgs in tel.items():
         out[arm] = Telemetry(
             cycle=np.array([m.cycle for m in msgs]), t=np.array([m.utime for m in msgs]) * 1e-6,
-            q=np.array([m.q for m in msgs]), q_pos=np.array([m.q_pos for m in msgs]),
+            q=np.array([m.q for m in msgs]), qd=np.array([m.qd for m in msgs]), q_pos=np.array([m.q_pos for m in msgs]),
             q_cmd=np.array([m.q_cmd for m in msgs]), wrench_ext=np.array([m.wrench_ext for m in msgs]),
             wrench_d=np.array([m.wrench_d for m in msgs]), wrench_raw=np.array([m.wrench_raw for m in msgs]),
             gate=np.array([m.gate for m in msgs]), mode=np.array([m.mode for m in msgs]),

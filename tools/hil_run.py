@@ -20,6 +20,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import shlex
 import shutil
 import signal
 import subprocess
@@ -132,8 +133,11 @@ def run(a) -> dict:
     env = dict(os.environ, PYTHONUNBUFFERED="1")
     z = a.surface_z if a.surface_z is not None else surface_top(a.scene)
     procs: list[Proc] = []
-    policy_argv = [sys.executable, os.path.join(HERE, "scripted_policy.py"), "--arm", "right", "--tool", a.tool]
-    policy_argv += (["--surface-z", str(z)] if z is not None else []) + (["--realtime"] if a.realtime else [])
+    if a.policy:  # another chunk source (tools/program_policy.py for calibration and tuning)
+        policy_argv = [sys.executable] + shlex.split(a.policy) + (["--realtime"] if a.realtime else [])
+    else:
+        policy_argv = [sys.executable, os.path.join(HERE, "scripted_policy.py"), "--arm", "right", "--tool", a.tool]
+        policy_argv += (["--surface-z", str(z)] if z is not None else []) + (["--realtime"] if a.realtime else [])
     policy_argv += ["--die-at", str(a.policy_die_at)] if a.policy_die_at is not None else []
     left_policy_argv = [sys.executable, os.path.join(HERE, "scripted_policy.py"), "--arm", "left", "--tool",
                         a.tool_left] + (["--realtime"] if a.realtime else [])
@@ -257,6 +261,9 @@ def main(argv=None) -> int:
     ap.add_argument("--tool-left", default="gripper")
     ap.add_argument("--config", default=DEFAULT_CONFIG)
     ap.add_argument("--tool", default="eraser")
+    ap.add_argument("--policy", default=None,
+                    help="the right arm's chunk source instead of the scripted press: a Python script and its "
+                         "arguments, e.g. \"tools/program_policy.py --program P.json\" (it must print 'listening on')")
     ap.add_argument("--surface-z", type=float, default=None, help="override the surface height [m]")
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--duration", type=float, default=None, help="episode length [s] (default: the scene's)")
