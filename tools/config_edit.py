@@ -84,3 +84,38 @@ def validate(text: str):
     """The firmware loader's verdict (tao_firmware.load_config): the parsed tao_config_t, or ConfigError."""
     from tao_firmware import load_config
     return load_config(text=text)
+
+
+STAGES = ("admittance", "gate", "ftcomp", "refproc", "safety", "dls")
+ARMS = ("right", "left")
+
+
+def current_values(config_text: str, stage: str, key: str, arm: str = "right"):
+    """One arm's value of stage.key as the firmware's loader resolves it ([arm.<arm>.*] over [common.*],
+    zeta -> D, "urdf" -> the URDF's number): a float or a list of floats."""
+    cfg = validate(config_text)
+    v = getattr(getattr(cfg.arm[ARMS.index(arm)], stage), key)
+    try:
+        return [float(x) for x in v]
+    except TypeError:
+        return float(v)
+
+
+def apply_overrides(config_text: str, overrides: list[str], arm: str = "right", who: str = "a tool") -> str:
+    """--set stage.key=v | stage.key=[v0, v1, ...] | stage.key[i]=v, each written into [arm.<arm>.<stage>];
+    the result is validated by the firmware's loader (ConfigError names the field)."""
+    for ov in overrides:
+        m = re.fullmatch(r"\s*(\w+)\.(\w+)(?:\[(\d+)\])?\s*=\s*(.+)", ov)
+        if not m or m.group(1) not in STAGES:
+            raise ValueError(f"--set {ov!r}: expected <stage>.<key>[=|[i]=]<value>, stage one of {STAGES}")
+        stage, key, idx, val = m.group(1), m.group(2), m.group(3), m.group(4)
+        value = tomllib.loads(f"v = {val}")["v"]
+        if idx is not None:
+            vec = current_values(config_text, stage, key, arm)
+            if not isinstance(vec, list) or int(idx) >= len(vec):
+                raise ValueError(f"--set {ov!r}: {stage}.{key} is not a vector with an element {idx}")
+            vec[int(idx)] = float(value)
+            value = vec
+        config_text = set_keys(config_text, f"arm.{arm}.{stage}", {key: value}, who)
+    validate(config_text)
+    return config_text

@@ -149,6 +149,8 @@ def run(a) -> dict:
         if a.arms == "both":
             procs.append(Proc("policy-left", left_policy_argv, out, env))
             wait_for_line(procs[-1], "listening on", 20.0)
+        for i, cmd in enumerate(a.with_):  # side processes in the same namespace (e.g. tools/set_gains.py)
+            procs.append(Proc(f"with-{i}", [sys.executable] + shlex.split(cmd), out, env))
         procs.append(Proc("lcm-logger", [logger, f"--lcm-url={LCM_URL}", "-f", "-q", os.path.join(out, "all.lcmlog")],
                           out, env))
         wait_for_line(procs[0], "listening on", 20.0)  # the firmware's first state asks the policy for a chunk
@@ -175,6 +177,7 @@ def run(a) -> dict:
                     status = {"ok": False, "failed": "sim", "reason": f"emulator exited {sim.poll()}"}
                 break  # the episode is over (the emulator is the clock)
             dead = [p for p in procs if p.poll() is not None and p.name not in killed and p is not sim
+                    and not p.name.startswith("with-")
                     and not (p.name in ("firmware", "sim-left") and p.poll() == 0 and not a.realtime)]
             if dead:
                 status = {"ok": False, "failed": dead[0].name, "reason": f"{dead[0].name} exited {dead[0].poll()}"}
@@ -264,6 +267,9 @@ def main(argv=None) -> int:
     ap.add_argument("--policy", default=None,
                     help="the right arm's chunk source instead of the scripted press: a Python script and its "
                          "arguments, e.g. \"tools/program_policy.py --program P.json\" (it must print 'listening on')")
+    ap.add_argument("--with", dest="with_", action="append", default=[], metavar="CMD",
+                    help="also run this Python script with its arguments inside the episode's namespace, e.g. "
+                         "\"tools/set_gains.py --at 7 --set admittance.D[2]=400\" (output: with-N.out)")
     ap.add_argument("--surface-z", type=float, default=None, help="override the surface height [m]")
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--duration", type=float, default=None, help="episode length [s] (default: the scene's)")

@@ -38,7 +38,6 @@ import dataclasses
 import json
 import math
 import os
-import re
 import subprocess
 import sys
 import tomllib
@@ -51,46 +50,14 @@ sys.path.insert(0, HERE)
 sys.path.insert(0, os.path.join(ROOT, "firmware", "python"))
 
 import config_edit  # noqa: E402
+from config_edit import apply_overrides, current_values  # noqa: E402
 from hil_run import DEFAULT_CONFIG, surface_top  # noqa: E402
 
 SCENES = {"compliant": os.path.join(HERE, "hil_scenes", "press_pad.toml"),
           "stiff": os.path.join(HERE, "hil_scenes", "press_stiff.toml"),
           "free": os.path.join(HERE, "hil_scenes", "free_right.toml")}
 AXES = ["x", "y", "z", "rx", "ry", "rz"]
-STAGES = ("admittance", "gate", "ftcomp", "refproc", "safety", "dls")
-
-
-# ---------- the config under test ----------
-
-def current_values(config_text: str, stage: str, key: str):
-    """The right arm's value of stage.key as the firmware's loader resolves it ([arm.right.*] over [common.*],
-    zeta -> D): a float or a list."""
-    cfg = config_edit.validate(config_text)
-    v = getattr(getattr(cfg.arm[0], stage), key)
-    try:
-        return [float(x) for x in v]
-    except TypeError:
-        return float(v)
-
-
-def apply_overrides(config_text: str, overrides: list[str]) -> str:
-    """--set stage.key=v | stage.key=[v0, v1, ...] | stage.key[i]=v, written into [arm.right.<stage>]."""
-    for ov in overrides:
-        m = re.fullmatch(r"\s*(\w+)\.(\w+)(?:\[(\d+)\])?\s*=\s*(.+)", ov)
-        if not m or m.group(1) not in STAGES:
-            raise ValueError(f"--set {ov!r}: expected <stage>.<key>[=|[i]=]<value>, stage one of {STAGES}")
-        stage, key, idx, val = m.group(1), m.group(2), m.group(3), m.group(4)
-        value = tomllib.loads(f"v = {val}")["v"]
-        if idx is not None:
-            vec = current_values(config_text, stage, key)
-            if not isinstance(vec, list) or int(idx) >= len(vec):
-                raise ValueError(f"--set {ov!r}: {stage}.{key} is not a vector with an element {idx}")
-            vec[int(idx)] = float(value)
-            value = vec
-        config_text = config_edit.set_keys(config_text, f"arm.right.{stage}", {key: value},
-                                           "tools/tune_gains.py")
-    config_edit.validate(config_text)
-    return config_text
+WHO = "tools/tune_gains.py"
 
 
 # ---------- programs ----------
@@ -469,7 +436,7 @@ def experiments_of(a) -> list[Experiment]:
 
 
 def cmd_step(a) -> int:
-    text = apply_overrides(open(a.config).read(), a.set)
+    text = apply_overrides(open(a.config).read(), a.set, who=WHO)
     runner = Runner(a.out, a.seed, a.jobs)
     res = runner.run("step", text, experiments_of(a))
     print_table("step", [("-", e, m) for e, m in res.items()])
@@ -488,14 +455,14 @@ def param_setting(config_text: str, param: str, axis: int, value: float) -> str:
 
 
 def cmd_sweep(a) -> int:
-    base = apply_overrides(open(a.config).read(), a.set)
+    base = apply_overrides(open(a.config).read(), a.set, who=WHO)
     axis = AXES.index(a.axis)
     runner = Runner(a.out, a.seed, a.jobs)
     exps = experiments_of(a)
     results, rows = {}, []
     from tqdm import tqdm
     for v in tqdm(a.values, desc=f"sweep {a.param}", unit="value"):
-        text = apply_overrides(base, [param_setting(base, a.param, axis, v)])
+        text = apply_overrides(base, [param_setting(base, a.param, axis, v)], who=WHO)
         label = f"{a.param}={v:g}"
         results[label] = runner.run(f"sweep_{v:g}", text, exps)
         rows += [(f"{v:g}", e, m) for e, m in results[label].items()]
@@ -520,7 +487,7 @@ def cost_of(res: dict, max_overshoot: float) -> tuple[float, bool]:
 
 
 def cmd_autotune(a) -> int:
-    base = apply_overrides(open(a.config).read(), a.set)
+    base = apply_overrides(open(a.config).read(), a.set, who=WHO)
     runner = Runner(a.out, a.seed, a.jobs)
     exps = [Experiment("contact", s, 2, a.f0, a.f1) for s in ("compliant", "stiff")]
     M0 = current_values(base, "admittance", "M")[2]
@@ -532,7 +499,7 @@ def cmd_autotune(a) -> int:
         for e in evals:
             if e["key"] == key:
                 return e["cost"]
-        text = apply_overrides(base, [f"admittance.D[2]={D!r}", f"admittance.M[2]={M!r}"])
+        text = apply_overrides(base, [f"admittance.D[2]={D!r}", f"admittance.M[2]={M!r}"], who=WHO)
         res = runner.run(f"auto_{len(evals):02d}", text, exps)
         cost, feasible = cost_of(res, a.max_overshoot)
         evals.append({"key": key, "D": D, "M": M, "cost": cost, "feasible": feasible, "res": res})
@@ -571,7 +538,8 @@ def cmd_autotune(a) -> int:
         write_autotune_report(a, evals, None, base)
         return 3
     best = min(feasible, key=lambda e: e["cost"])
-    tuned = apply_overrides(base, [f"admittance.D[2]={best['D']!r}", f"admittance.M[2]={best['M']!r}"])
+    tuned = apply_overrides(base, [f"admittance.D[2]={best['D']!r}", f"admittance.M[2]={best['M']!r}"],
+                            who=WHO)
     header = (f"# Tuned by tools/tune_gains.py autotune: M_z = {best['M']:.6g} kg, D_z = {best['D']:.6g} N s/m, "
               f"cost {best['cost']:.5g} (sum of contact-step ITAE over compliant and stiff surfaces),\n"
               f"# overshoot <= {a.max_overshoot:g} %, every run stable. Report: autotune_report.png\n")

@@ -92,8 +92,8 @@ def test_autotune_writes_a_validated_config_with_the_feasible_gain(tmp_path, bin
 
 def test_overrides_are_validated_by_the_firmwares_loader():
     text = open(CONFIG).read()
-    assert config_edit.validate(tune_gains.apply_overrides(text, ["gate.eta=0.7"])).arm[0].gate.eta == 0.7
+    assert config_edit.validate(config_edit.apply_overrides(text, ["gate.eta=0.7"])).arm[0].gate.eta == 0.7
     with pytest.raises(ValueError, match="admittance.D"):  # the loader's message names the field
-        tune_gains.apply_overrides(text, ["admittance.D[2]=-5"])
+        config_edit.apply_overrides(text, ["admittance.D[2]=-5"])
     with pytest.raises(ValueError, match="expected <stage>"):
-        tune_gains.apply_overrides(text, ["nonsense"])
+        config_edit.apply_overrides(text, ["nonsense"])
