@@ -1,6 +1,6 @@
 # firmware/core: the pure C11 control core, one file per stage (ftcomp, admittance, gate, refproc, safety) and
 # the cycle (core.c). No I/O, no clock, no heap after init, no global mutable state.
-set(TAO_CORE_SOURCES src/ftcomp.c src/admittance.c src/gate.c src/refproc.c src/safety.c src/core.c)
+set(TAO_CORE_SOURCES src/ftcomp.c src/admittance.c src/gate.c src/refproc.c src/safety.c src/gains.c src/core.c)
 
 add_library(tao_core_obj OBJECT ${TAO_CORE_SOURCES})
 target_include_directories(tao_core_obj PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
@@ -18,7 +18,7 @@ target_link_libraries(tao_core PUBLIC m)
 
 # Stage tests on the Cartesian law alone need no kinematics; the cycle tests link tao_kin.
 tao_add_gtest(test_core_stages tests/test_admittance.cpp tests/test_gate.cpp tests/test_ftcomp.cpp
-              tests/test_refproc.cpp tests/test_safety_limit.cpp)
+              tests/test_refproc.cpp tests/test_safety_limit.cpp tests/test_gains.cpp)
 target_link_libraries(test_core_stages PRIVATE tao_core)
 if(TARGET tao_kin)
   target_link_libraries(tao_core PUBLIC tao_kin)
