@@ -21,7 +21,7 @@ for p in (ROOT, os.path.join(BUILD, "lcmtypes", "python")):
         sys.path.insert(0, p)
 
 import lcm  # noqa: E402
-from tao import (event_t, io_stats_t, rec_chunk_t, rec_input_t, rec_output_t,  # noqa: E402
+from tao import (event_t, io_stats_t, rec_chunk_t, rec_gains_t, rec_input_t, rec_output_t,  # noqa: E402
                  state_t, telemetry_batch_t, telemetry_t)
 
 ARMS = {0: "RIGHT", 1: "LEFT"}
@@ -116,13 +116,15 @@ def _field_difference(ma, mb, prefix=""):
     return None
 
 
-def first_difference(path_a: str, path_b: str, channels=("TAO_REC_INPUT", "TAO_REC_CHUNK", "TAO_REC_OUTPUT",
-                                                          "TAO_TELEMETRY_RIGHT", "TAO_TELEMETRY_LEFT")):
+def first_difference(path_a: str, path_b: str, channels=("TAO_REC_INPUT", "TAO_REC_CHUNK", "TAO_REC_GAINS",
+                                                          "TAO_REC_OUTPUT", "TAO_TELEMETRY_RIGHT",
+                                                          "TAO_TELEMETRY_LEFT")):
     """None when both logs carry the same messages on `channels`; else (index, channel, field, a, b)."""
     def entries(p):
         return [(e.channel, e.data) for e in lcm.EventLog(p, "r") if e.channel in channels]
     ea, eb = entries(path_a), entries(path_b)
-    decoders = {"TAO_REC_INPUT": rec_input_t, "TAO_REC_CHUNK": rec_chunk_t, "TAO_REC_OUTPUT": rec_output_t,
+    decoders = {"TAO_REC_INPUT": rec_input_t, "TAO_REC_CHUNK": rec_chunk_t, "TAO_REC_GAINS": rec_gains_t,
+                "TAO_REC_OUTPUT": rec_output_t,
                 "TAO_TELEMETRY_RIGHT": telemetry_batch_t, "TAO_TELEMETRY_LEFT": telemetry_batch_t}
     for i, (a, b) in enumerate(zip(ea, eb)):
         if a == b:

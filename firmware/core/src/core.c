@@ -101,6 +101,27 @@ int tao_core_params_check(const tao_core_params_t *p, char *msg, size_t msg_len)
   return c.bad ? -1 : 0;
 }
 
+int tao_core_gains_check(const tao_core_t *core, const tao_core_gains_t *g, char *msg, size_t msg_len) {
+  if (msg && msg_len) msg[0] = '\0';
+  if (g->seq <= core->gains.last_seq) {
+    if (msg && msg_len)
+      snprintf(msg, msg_len, "seq %lld not above the last accepted %lld", (long long)g->seq,
+               (long long)core->gains.last_seq);
+    return TAO_GAINS_REJECT_ORDER;
+  }
+  check_t c = {msg, msg_len, 0};
+  check(&c, "ramp_time", -1, g->ramp_time, core->p.dt, TAO_GAINS_RAMP_MAX_S, 0, 0);
+  if (c.bad) return TAO_GAINS_REJECT_RAMP;
+  /* The parameters with the new values in place, through the config loader's own check: one set of bounds. */
+  tao_core_params_t cand = core->p;
+  memcpy(cand.admittance.M, g->set.M, sizeof(cand.admittance.M));
+  memcpy(cand.admittance.D, g->set.D, sizeof(cand.admittance.D));
+  memcpy(cand.admittance.K, g->set.K, sizeof(cand.admittance.K));
+  cand.gate.eta = g->set.eta;
+  cand.gate.blend_time = g->set.blend_time;
+  return tao_core_params_check(&cand, msg, msg_len) == 0 ? TAO_GAINS_ACCEPTED : TAO_GAINS_REJECT_BOUNDS;
+}
+
 int tao_core_init(tao_core_t *core, const tao_core_params_t *p, char *msg, size_t msg_len) {
   if (tao_core_params_check(p, msg, msg_len) != 0) return -1;
   memset(core, 0, sizeof(*core));
@@ -113,6 +134,9 @@ int tao_core_init(tao_core_t *core, const tao_core_params_t *p, char *msg, size_
     return -1;
   }
   tao_refproc_set_limits(&core->ref, p->safety.qd_max, p->safety.qdd_max);
+  tao_gain_set_t now;
+  tao_gains_of(&p->admittance, &p->gate, &now);
+  tao_gains_init(&core->gains, &now);
   core->mode = TAO_MODE_INIT;
   return 0;
 }
@@ -192,6 +216,31 @@ static int contact_branch(tao_core_t *core, const double q_pos[TAO_KIN_NJ], cons
   return 0;
 }
 
+/* An online gain change offered this cycle (validated whole, then ramped in: gains.h), and one cycle of a running
+ * ramp, which advances in every mode. Returns the fault bits raised. */
+static uint32_t gains_cycle(tao_core_t *core, const tao_core_gains_t *offer, tao_core_output_t *out) {
+  uint32_t faults = 0;
+  if (offer) {
+    out->tel.gains_result = tao_core_gains_check(core, offer, NULL, 0);
+    if (out->tel.gains_result == TAO_GAINS_ACCEPTED)
+      tao_gains_start(&core->gains, &offer->set, offer->ramp_time, core->p.dt, offer->seq);
+    else
+      faults |= TAO_FAULT_GAINS_REJECTED;
+  }
+  if (tao_gains_advance(&core->gains)) {
+    const tao_gain_set_t *g = &core->gains.now;
+    memcpy(core->p.admittance.M, g->M, sizeof(g->M));
+    memcpy(core->p.admittance.D, g->D, sizeof(g->D));
+    memcpy(core->p.admittance.K, g->K, sizeof(g->K));
+    core->p.gate.eta = g->eta;
+    core->p.gate.blend_time = g->blend_time;
+    tao_gains_apply(g, &core->adm, &core->gate);
+  }
+  out->tel.gains_seq = core->gains.last_seq;
+  out->tel.gains_ramp_s = core->gains.s;
+  return faults;
+}
+
 static void count_faults(tao_core_t *core, uint32_t faults) {
   for (int i = 0; i < TAO_FAULT_COUNT; ++i)
     if (faults & (1u << i)) core->fault_count[i]++;
@@ -205,6 +254,7 @@ int tao_core_step(tao_core_t *core, const tao_core_input_t *in, tao_core_output_
   out->cycle = in->cycle;
   out->t_us = in->t_us;
   out->tel.chunk_result = -1;
+  out->tel.gains_result = -1;
 
   /* --- input checks: time, commands, joints, wrench, feedback watchdog --- */
   int time_ok = 1;
@@ -241,6 +291,7 @@ int tao_core_step(tao_core_t *core, const tao_core_input_t *in, tao_core_output_
     core->have_cycle = 1;
     core->last_cycle = in->cycle;
     core->last_t_us = in->t_us;
+    faults |= gains_cycle(core, in->gains, out); /* before INIT's exit: a change is never dropped unanswered */
   }
 
   /* --- INIT: wait for the first valid sample; nothing is commanded before it --- */

@@ -411,4 +411,157 @@ TEST(CoreCycle, SameInputsGiveTheSameOutputHashAndArmsDoNotInterfere) {
   delete worlds[1];
 }
 
+// ---------- online gain changes (tao/gains.h) ----------
+
+// A change to the default gains of the right arm, on the z axis (the plane's normal).
+tao_core_gains_t GainsZ(const tao_core_params_t &p, int64_t seq, double M, double D, double K, double ramp_s) {
+  tao_core_gains_t g{};
+  g.seq = seq;
+  tao_gains_of(&p.admittance, &p.gate, &g.set);
+  g.set.M[2] = M;
+  g.set.D[2] = D;
+  g.set.K[2] = K;
+  g.ramp_time = ramp_s;
+  return g;
+}
+
+// In contact on the plane, settled; at cycle 2000 of the contact the z gains change (M 2 -> 1 kg, D 150 -> 400
+// N s/m, K 100 -> 300 N/m) with a ramp of ramp_s. Returns the log of the contact.
+std::vector<tao_core_output_t> PressAndChangeGains(double ramp_s, double d0, double F_d, Harness **keep = nullptr) {
+  auto *h = new Harness(DefaultParams(TAO_ARM_RIGHT));
+  h->Boot();
+  tao_pose_t T0;
+  tao_kin_fk(&h->world.chain, kHome, h->p.ctrl_frame, &T0);
+  h->world.plane_z = T0.p[2] - d0;
+  const double wrench_d[6] = {0, 0, F_d, 0, 0, 0};
+  const size_t start = h->log.size();
+  const tao_core_gains_t g = GainsZ(h->p, 1, 1.0, 400.0, 300.0, ramp_s);
+  for (int k = 0; k < 4000; ++k) {
+    tao_chunk_t c = HoldChunk(k / 200 + 1, h->world.t_us, kHome, wrench_d, 1.0);
+    tao_core_input_t in;
+    h->world.Input(&in, k % 200 == 0 ? &c : nullptr, TAO_CMD_ENABLE);
+    if (k == 2000) in.gains = &g;
+    tao_core_step(&h->core, &in, &h->out);
+    h->world.Apply(h->out);
+    h->log.push_back(h->out);
+  }
+  std::vector<tao_core_output_t> out(h->log.begin() + static_cast<long>(start), h->log.end());
+  if (keep)
+    *keep = h;
+  else
+    delete h;
+  return out;
+}
+
+double MaxAbsDiff(const std::vector<tao_core_output_t> &log, size_t a, size_t b,
+                  const std::function<double(const tao_core_output_t &)> &f) {
+  double m = 0.0;
+  for (size_t k = a + 1; k < b; ++k) m = std::fmax(m, std::fabs(f(log[k]) - f(log[k - 1])));
+  return m;
+}
+
+// The change mid-contact: accepted, ramped over T = 0.3 s, the command within the limiter's bounds without it
+// having to act, the new equilibrium of the closed form reached, and the admittance state continuous. How
+// continuous: the contact loop (k_env + K ~ 5 kN/m on 1-2 kg: ~50 rad/s) is fast against the ramp, so the
+// offset follows its equilibrium e = -(d0 + delta(K)) quasi-statically, along the smoothstep; its rate then
+// changes per cycle by at most the smoothstep's peak acceleration 5.774 |de| / T^2 times dt (x 1.5 for the
+// loop's lag). Applied at once (ramp = one period) the same change jerks that rate by dt (K' - K) |e| / M'.
+TEST(CoreCycle, AGainChangeMidContactIsRampedAndKeepsTheAdmittanceStateContinuous) {
+  const double d0 = 0.01, F_d = 10.0;
+  Harness *h = nullptr;
+  const std::vector<tao_core_output_t> log = PressAndChangeGains(0.3, d0, F_d, &h);
+  const size_t k0 = 2000;
+  ASSERT_EQ(log[k0].tel.gains_result, TAO_GAINS_ACCEPTED);
+  EXPECT_EQ(log[k0].tel.gains_seq, 1);
+  EXPECT_EQ(log[k0 - 1].tel.gains_result, -1);
+  EXPECT_FALSE(log[k0].faults & TAO_FAULT_GAINS_REJECTED);
+  EXPECT_GT(log[k0].tel.gains_ramp_s, 0.0);
+  EXPECT_LT(log[k0 + 150].tel.gains_ramp_s, 1.0);
+  EXPECT_EQ(log[k0 + 300].tel.gains_ramp_s, 1.0);
+  EXPECT_EQ(h->core.p.admittance.K[2], 300.0);
+  EXPECT_EQ(h->core.p.admittance.D[2], 400.0);
+  EXPECT_EQ(h->core.adm.p.M[2], 1.0);
+  EXPECT_EQ(h->core.p.admittance.D[0], h->p.admittance.D[0]) << "other axes untouched";
+  auto e_dot_z = [](const tao_core_output_t &o) { return o.tel.adm_e_dot[2]; };
+  auto e_z = [](const tao_core_output_t &o) { return o.tel.adm_e[2]; };
+  const double k_env = h->world.k_env;
+  const double e_before = -(d0 + (F_d - 100.0 * d0) / (k_env + 100.0)), e_after = -(d0 + (F_d - 300.0 * d0) / (k_env + 300.0));
+  EXPECT_NEAR(log[k0 - 1].tel.adm_e[2], e_before, 1e-5) << "settled before the change";
+  const double ramp_rate = MaxAbsDiff(log, k0 - 1, k0 + 400, e_dot_z);
+  EXPECT_LE(ramp_rate, 1.5 * 5.774 * std::fabs(e_after - e_before) / (0.3 * 0.3) * kDt);
+  EXPECT_LT(MaxAbsDiff(log, k0 - 1, k0 + 400, e_z), 1e-5) << "no jump of the offset [m]";
+  for (size_t k = k0; k < k0 + 400; ++k) EXPECT_EQ(log[k].limits, 0u) << "the limiter did not have to act, cycle " << k;
+  ExpectCommandWithinLimits(h->p, log, 0);
+  // The new equilibrium (K = 300 N/m): delta = (F_d - K d0) / (k_env + K), 1 % as the contact test.
+  const double delta = (F_d - 300.0 * d0) / (h->world.k_env + 300.0);
+  EXPECT_NEAR(log.back().wrench_ext[2], h->world.k_env * delta, 0.01 * h->world.k_env * delta);
+  delete h;
+
+  const std::vector<tao_core_output_t> at_once = PressAndChangeGains(kDt, d0, F_d);
+  ASSERT_EQ(at_once[k0].tel.gains_result, TAO_GAINS_ACCEPTED);
+  EXPECT_GT(MaxAbsDiff(at_once, k0 - 1, k0 + 400, e_dot_z), 0.5 * kDt * 200.0 * std::fabs(e_before) / 1.0);
+  EXPECT_GT(MaxAbsDiff(at_once, k0 - 1, k0 + 400, e_dot_z), 20.0 * ramp_rate);
+}
+
+TEST(CoreCycle, GainChangesAreCheckedWithTheConfigsBoundsAndRefusedWhole) {
+  Harness h(DefaultParams(TAO_ARM_RIGHT));
+  h.Boot();
+  const tao_core_params_t p0 = h.core.p;
+  struct Bad {
+    const char *what;
+    std::function<void(tao_core_gains_t *)> spoil;
+    int result;
+    const char *msg;
+  };
+  const std::vector<Bad> bad = {
+      {"negative damping", [](tao_core_gains_t *g) { g->set.D[2] = -1.0; }, TAO_GAINS_REJECT_BOUNDS,
+       "admittance.D[2] = -1: allowed (0, 1e+06]"},
+      {"NaN mass", [](tao_core_gains_t *g) { g->set.M[4] = std::nan(""); }, TAO_GAINS_REJECT_BOUNDS, "admittance.M[4] = nan"},
+      {"infinite stiffness", [](tao_core_gains_t *g) { g->set.K[0] = INFINITY; }, TAO_GAINS_REJECT_BOUNDS,
+       "admittance.K[0] = inf"},
+      {"threshold above 1", [](tao_core_gains_t *g) { g->set.eta = 1.5; }, TAO_GAINS_REJECT_BOUNDS,
+       "gate.eta = 1.5: allowed (0, 1]"},
+      {"blend shorter than a period", [](tao_core_gains_t *g) { g->set.blend_time = 1e-4; }, TAO_GAINS_REJECT_BOUNDS,
+       "gate.blend_time = 0.0001"},
+      {"zero ramp", [](tao_core_gains_t *g) { g->ramp_time = 0.0; }, TAO_GAINS_REJECT_RAMP, "ramp_time = 0"},
+      {"NaN ramp", [](tao_core_gains_t *g) { g->ramp_time = std::nan(""); }, TAO_GAINS_REJECT_RAMP, "ramp_time = nan"},
+      {"ramp of an hour", [](tao_core_gains_t *g) { g->ramp_time = 3600.0; }, TAO_GAINS_REJECT_RAMP, "ramp_time = 3600"},
+  };
+  uint32_t count = 0;
+  const int bit = 15;  // TAO_FAULT_GAINS_REJECTED = 1 << 15
+  ASSERT_EQ(static_cast<uint32_t>(TAO_FAULT_GAINS_REJECTED), 1u << bit);
+  for (const Bad &b : bad) {
+    tao_core_gains_t g = GainsZ(h.p, 10, 1.0, 300.0, 200.0, 0.2);
+    b.spoil(&g);
+    char msg[256];
+    EXPECT_EQ(tao_core_gains_check(&h.core, &g, msg, sizeof msg), b.result) << b.what;
+    EXPECT_NE(std::string(msg).find(b.msg), std::string::npos) << b.what << ": " << msg;
+    h.Step(nullptr, 0, [&g](tao_core_input_t *in) { in->gains = &g; });
+    EXPECT_EQ(h.out.tel.gains_result, b.result) << b.what;
+    EXPECT_TRUE(h.out.faults & TAO_FAULT_GAINS_REJECTED) << b.what;
+    EXPECT_EQ(h.out.fault_count[bit], ++count) << "counted";
+    EXPECT_EQ(h.out.mode, TAO_MODE_HOLD) << "not fatal";
+    EXPECT_EQ(std::memcmp(&h.core.p, &p0, sizeof p0), 0) << b.what << ": nothing of it in force";
+    EXPECT_EQ(h.out.tel.gains_seq, -1);
+  }
+  // A good one is taken; then the same seq again, or an older one, is out of order.
+  tao_core_gains_t g = GainsZ(h.p, 10, 1.0, 300.0, 200.0, 0.2);
+  h.Step(nullptr, 0, [&g](tao_core_input_t *in) { in->gains = &g; });
+  EXPECT_EQ(h.out.tel.gains_result, TAO_GAINS_ACCEPTED);
+  for (int64_t seq : {10, 9}) {
+    tao_core_gains_t again = GainsZ(h.p, seq, 1.0, 300.0, 200.0, 0.2);
+    char msg[256];
+    EXPECT_EQ(tao_core_gains_check(&h.core, &again, msg, sizeof msg), TAO_GAINS_REJECT_ORDER);
+    EXPECT_NE(std::string(msg).find("not above the last accepted 10"), std::string::npos) << msg;
+    h.Step(nullptr, 0, [&again](tao_core_input_t *in) { in->gains = &again; });
+    EXPECT_EQ(h.out.tel.gains_result, TAO_GAINS_REJECT_ORDER);
+  }
+}
+
+TEST(CoreCycle, TheSameGainChangeAtTheSameCycleGivesTheSameOutputs) {
+  const std::vector<tao_core_output_t> a = PressAndChangeGains(0.3, 0.01, 10.0), b = PressAndChangeGains(0.3, 0.01, 10.0);
+  ASSERT_EQ(a.size(), b.size());
+  EXPECT_EQ(std::memcmp(a.data(), b.data(), a.size() * sizeof(a[0])), 0);
+}
+
 }  // namespace

@@ -18,8 +18,10 @@
 #include "tao/io_spsc.h"
 #include "tao_chunk_t.h"
 #include "tao_event_t.h"
+#include "tao_gains_t.h"
 #include "tao_io_stats_t.h"
 #include "tao_rec_chunk_t.h"
+#include "tao_rec_gains_t.h"
 #include "tao_rec_input_t.h"
 #include "tao_rec_meta_t.h"
 #include "tao_rec_output_t.h"
@@ -29,7 +31,7 @@
 
 const char *const io_arm_name[IO_NARMS] = {"RIGHT", "LEFT"};
 
-enum { kChunkRing = 8, kChunkRecRing = 32, kEncodeBuf = 1 << 16 };
+enum { kChunkRing = 8, kGainsRing = 4, kChunkRecRing = 32, kEncodeBuf = 1 << 16 };
 
 typedef struct {
   io_lcm_t *io;
@@ -45,11 +47,15 @@ struct io_lcm {
   int narms;
   int arms[IO_NARMS];
   rx_ctx_t rx_ctx[IO_NARMS];
-  lcm_subscription_t *subs[IO_NARMS];
+  lcm_subscription_t *subs[IO_NARMS], *subs_gains[IO_NARMS];
   /* chunks in: LCM thread -> loop */
   io_spsc_t chunk_q[IO_NARMS];
   io_chunk_t *chunk_store[IO_NARMS];
   io_chunk_history_t hist[IO_NARMS];
+  /* gain changes in: LCM thread -> loop */
+  io_spsc_t gains_q[IO_NARMS];
+  io_gains_t *gains_store[IO_NARMS];
+  _Atomic int64_t gains_ok, gains_rej;
   /* everything out: loop -> LCM thread */
   io_spsc_t out_q;
   io_out_t *out_store;
@@ -128,6 +134,66 @@ static void on_chunk(const lcm_recv_buf_t *rbuf, const char *channel, void *user
   }
   io_spsc_push_commit(&io->chunk_q[ctx->a]);
   atomic_fetch_add(&io->rx_ok, 1);
+}
+
+/* Layout of an encoded tao_gains_t: fingerprint(8) utime seq(2x8) arm(1) M D K(3x6x8) eta blend_time ramp_s(3x8)
+ * source(4+n+1): fixed but for the string, whose length prefix lcm's decoder trusts. */
+enum { kGainsOffStr = 8 + 16 + 1 + 144 + 24, kGainsMaxSource = 256 };
+
+int io_gains_precheck(const void *buf, size_t len) {
+  const unsigned char *p = (const unsigned char *)buf;
+  if (!p || len < (size_t)kGainsOffStr + 4 + 1) return -1;
+  int64_t slen = be_i32(p + kGainsOffStr);
+  if (slen < 1 || slen > kGainsMaxSource || len != (size_t)kGainsOffStr + 4 + (size_t)slen) return -1;
+  return p[len - 1] == 0 ? 0 : -1;
+}
+
+static void on_gains(const lcm_recv_buf_t *rbuf, const char *channel, void *user) {
+  (void)channel;
+  rx_ctx_t *ctx = (rx_ctx_t *)user;
+  io_lcm_t *io = ctx->io;
+  tao_gains_t msg;
+  if (io_gains_precheck(rbuf->data, rbuf->data_size) != 0 ||
+      tao_gains_t_decode(rbuf->data, 0, (int)rbuf->data_size, &msg) < 0) {
+    atomic_fetch_add(&io->gains_rej, 1);
+    return;
+  }
+  io_gains_t *slot = (io_gains_t *)io_spsc_push_begin(&io->gains_q[ctx->a]);
+  if (msg.arm != io->arms[ctx->a] || !slot) { /* another arm's change on this channel, or the loop fell behind */
+    tao_gains_t_decode_cleanup(&msg);
+    atomic_fetch_add(&io->gains_rej, 1);
+    return;
+  }
+  memset(slot, 0, sizeof *slot);
+  slot->utime = msg.utime;
+  slot->seq = msg.seq;
+  slot->arm = msg.arm;
+  memcpy(slot->M, msg.M, sizeof slot->M);
+  memcpy(slot->D, msg.D, sizeof slot->D);
+  memcpy(slot->K, msg.K, sizeof slot->K);
+  slot->eta = msg.eta;
+  slot->blend_time = msg.blend_time;
+  slot->ramp_s = msg.ramp_s;
+  snprintf(slot->source, sizeof slot->source, "%s", msg.source);
+  tao_gains_t_decode_cleanup(&msg);
+  io_spsc_push_commit(&io->gains_q[ctx->a]);
+  atomic_fetch_add(&io->gains_ok, 1);
+}
+
+static tao_gains_t gains_to_lcm(const io_gains_t *g) {
+  tao_gains_t m;
+  memset(&m, 0, sizeof m);
+  m.utime = g->utime;
+  m.seq = g->seq;
+  m.arm = (int8_t)g->arm;
+  memcpy(m.M, g->M, sizeof m.M);
+  memcpy(m.D, g->D, sizeof m.D);
+  memcpy(m.K, g->K, sizeof m.K);
+  m.eta = g->eta;
+  m.blend_time = g->blend_time;
+  m.ramp_s = g->ramp_s;
+  m.source = (char *)g->source;
+  return m;
 }
 
 /* ---------------------------------------------------------------------------------------------- publish + log */
@@ -242,6 +308,7 @@ static void handle_out(io_lcm_t *io, const io_out_t *o) {
                           .rej_time = atomic_load(&io->rx_rej[IO_CHUNK_REJ_TIME]),
                           .rej_overflow = atomic_load(&io->rx_rej[IO_CHUNK_REJ_OVERFLOW]),
                           .out_dropped = atomic_load(&io->out_dropped), .chunk_retries = s->chunk_retries,
+                          .gains_ok = atomic_load(&io->gains_ok), .gains_rej = atomic_load(&io->gains_rej),
                           .can_rx_ok = s->can_rx_ok, .can_rx_bad = s->can_rx_bad, .can_tx_fail = s->can_tx_fail};
       len = tao_io_stats_t_encode(io->buf, 0, kEncodeBuf, &m);
       emit(io, "TAO_IO_STATS", o->utime, 1, 1, len);
@@ -278,6 +345,13 @@ static void handle_out(io_lcm_t *io, const io_out_t *o) {
                             .raw = (uint8_t *)r->raw};
       len = tao_rec_output_t_encode(io->buf, 0, kEncodeBuf, &m);
       emit(io, "TAO_REC_OUTPUT", o->utime, 0, 1, len);
+      break;
+    }
+    case IO_OUT_REC_GAINS: {
+      const io_rec_gains_t *r = &o->u.rec_gains;
+      tao_rec_gains_t m = {.utime = o->utime, .seq = io->seq_rec++, .cycle = r->cycle, .gains = gains_to_lcm(&r->gains)};
+      len = tao_rec_gains_t_encode(io->buf, 0, kEncodeBuf, &m);
+      emit(io, "TAO_REC_GAINS", o->utime, 0, 1, len);
       break;
     }
     case IO_OUT_FLUSH:
@@ -373,12 +447,14 @@ io_lcm_t *io_lcm_start(const io_lcm_config_t *cfg, char *err, size_t errlen) {
     }
     io->arms[a] = arm;
     io->chunk_store[a] = (io_chunk_t *)calloc(kChunkRing, sizeof(io_chunk_t));
-    if (!io->chunk_store[a]) {
+    io->gains_store[a] = (io_gains_t *)calloc(kGainsRing, sizeof(io_gains_t));
+    if (!io->chunk_store[a] || !io->gains_store[a]) {
       snprintf(err, errlen, "io_lcm: out of memory");
       io_lcm_stop(io);
       return NULL;
     }
     io_spsc_init(&io->chunk_q[a], io->chunk_store[a], sizeof(io_chunk_t), kChunkRing);
+    io_spsc_init(&io->gains_q[a], io->gains_store[a], sizeof(io_gains_t), kGainsRing);
     io_chunk_history_init(&io->hist[a]);
     snprintf(io->chan_state[arm], sizeof io->chan_state[arm], "TAO_STATE_%s", io_arm_name[arm]);
     snprintf(io->chan_telem[arm], sizeof io->chan_telem[arm], "TAO_TELEMETRY_%s", io_arm_name[arm]);
@@ -409,6 +485,8 @@ io_lcm_t *io_lcm_start(const io_lcm_config_t *cfg, char *err, size_t errlen) {
     io->rx_ctx[a].io = io;
     io->rx_ctx[a].a = a;
     io->subs[a] = lcm_subscribe(io->lcm, chan, on_chunk, &io->rx_ctx[a]);
+    snprintf(chan, sizeof chan, "TAO_GAINS_%s", io_arm_name[io->arms[a]]);
+    io->subs_gains[a] = lcm_subscribe(io->lcm, chan, on_gains, &io->rx_ctx[a]);
   }
   if (pthread_create(&io->thread, NULL, io_thread, io) != 0) {
     snprintf(err, errlen, "io_lcm: cannot start the io thread");
@@ -427,11 +505,16 @@ void io_lcm_stop(io_lcm_t *io) {
   }
   if (io->log) lcm_eventlog_destroy(io->log);
   if (io->lcm) {
-    for (int a = 0; a < io->narms; ++a)
+    for (int a = 0; a < io->narms; ++a) {
       if (io->subs[a]) lcm_unsubscribe(io->lcm, io->subs[a]);
+      if (io->subs_gains[a]) lcm_unsubscribe(io->lcm, io->subs_gains[a]);
+    }
     lcm_destroy(io->lcm);
   }
-  for (int a = 0; a < IO_NARMS; ++a) free(io->chunk_store[a]);
+  for (int a = 0; a < IO_NARMS; ++a) {
+    free(io->chunk_store[a]);
+    free(io->gains_store[a]);
+  }
   free(io->out_store);
   free(io->chunk_rec_store);
   free(io->buf);
@@ -443,6 +526,14 @@ const io_chunk_t *io_lcm_chunk_peek(io_lcm_t *io, int a) {
   return (const io_chunk_t *)io_spsc_peek(&io->chunk_q[a]);
 }
 void io_lcm_chunk_pop(io_lcm_t *io, int a) { io_spsc_pop_commit(&io->chunk_q[a]); }
+
+const io_gains_t *io_lcm_gains_peek(io_lcm_t *io, int a) { return (const io_gains_t *)io_spsc_peek(&io->gains_q[a]); }
+void io_lcm_gains_pop(io_lcm_t *io, int a) { io_spsc_pop_commit(&io->gains_q[a]); }
+
+void io_lcm_gains_counts(io_lcm_t *io, int64_t *ok, int64_t *rejected) {
+  *ok = atomic_load(&io->gains_ok);
+  *rejected = atomic_load(&io->gains_rej);
+}
 
 /* Lockstep only (wait_when_full): the loop may wait for the io thread, simulated time stands still. */
 static int wait_for_room(io_lcm_t *io, io_spsc_t *q) {

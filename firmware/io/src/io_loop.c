@@ -12,7 +12,7 @@
 _Static_assert(sizeof(tao_core_output_t) <= IO_REC_RAW_MAX, "the record cannot carry the core's output: raise IO_REC_RAW_MAX");
 
 /* event_t.KIND_* (lcmtypes/tao_event_t.lcm; the LCM headers stay out of this file: the core owns tao_chunk_t). */
-enum { EV_START = 0, EV_STOP = 1, EV_MODE = 2, EV_FAULT = 3, EV_FAULT_CLEAR = 4, EV_WARN = 5 };
+enum { EV_START = 0, EV_STOP = 1, EV_MODE = 2, EV_FAULT = 3, EV_FAULT_CLEAR = 4, EV_WARN = 5, EV_GAINS = 6 };
 
 void fw_options_default(fw_options_t *o) {
   memset(o, 0, sizeof *o);
@@ -59,7 +59,19 @@ void fw_chunk_to_core(const io_chunk_t *c, tao_chunk_t *out) {
   out->p_contact = c->p_contact;
 }
 
-void fw_input_from_rec(const io_rec_input_t *r, int64_t t_us, const tao_chunk_t *chunk, tao_core_input_t *in) {
+void fw_gains_to_core(const io_gains_t *g, tao_core_gains_t *out) {
+  memset(out, 0, sizeof *out);
+  out->seq = g->seq;
+  memcpy(out->set.M, g->M, sizeof out->set.M);
+  memcpy(out->set.D, g->D, sizeof out->set.D);
+  memcpy(out->set.K, g->K, sizeof out->set.K);
+  out->set.eta = g->eta;
+  out->set.blend_time = g->blend_time;
+  out->ramp_time = g->ramp_s;
+}
+
+void fw_input_from_rec(const io_rec_input_t *r, int64_t t_us, const tao_chunk_t *chunk, const tao_core_gains_t *gains,
+                       tao_core_input_t *in) {
   memset(in, 0, sizeof *in);
   in->cycle = r->cycle;
   in->t_us = t_us;
@@ -71,6 +83,7 @@ void fw_input_from_rec(const io_rec_input_t *r, int64_t t_us, const tao_chunk_t 
   in->feedback_fresh = r->feedback_fresh;
   in->commands = (uint32_t)r->commands;
   in->chunk = chunk;
+  in->gains = gains;
 }
 
 /* ---------------------------------------------------------------------------------------------- outputs */
@@ -94,23 +107,10 @@ static void post_event(fw_t *fw, int64_t utime, int64_t cycle, int arm, int kind
   if (!fw->opt.quiet) fprintf(stderr, "[tao_firmware] cycle %lld: %s\n", (long long)cycle, text);
 }
 
-static void fault_names(uint32_t bits, char *buf, size_t n) {
-  static const char *const names[TAO_FAULT_COUNT] = {
-      "JOINT_NONFINITE", "JOINT_SIZE", "JOINT_RANGE", "WRENCH_NONFINITE", "WRENCH_LIMIT",
-      "TIME", "FEEDBACK_LOST", "KINEMATICS", "CHUNK_INVALID", "CHUNK_ORDER",
-      "CHUNK_LATE", "CHUNK_STALE", "REZERO_REJECTED", "CYCLE_SKIPPED", "COMMAND_INVALID"};
-  size_t used = 0;
-  buf[0] = 0;
-  for (int b = 0; b < TAO_FAULT_COUNT; ++b) {
-    if (!(bits & (1u << b))) continue;
-    int w = snprintf(buf + used, n - used, "%s%s", used ? "|" : "", names[b]);
-    if (w < 0 || (size_t)w >= n - used) break;
-    used += (size_t)w;
-  }
-}
+static void fault_names(uint32_t bits, char *buf, size_t n) { tao_fault_string(bits, buf, (uint32_t)n); }
 
 static void post_outputs(fw_t *fw, int a, const io_rec_input_t *rin, const tao_core_output_t *out, int64_t t_us,
-                         int32_t step_ns, int32_t late_ns, const io_chunk_t *delivered) {
+                         int32_t step_ns, int32_t late_ns, const io_chunk_t *delivered, const io_gains_t *gains) {
   static io_out_t o; /* loop thread only */
   int arm = fw->opt.arms[a];
   io_lcm_t *io = fw->lcm;
@@ -121,6 +121,12 @@ static void post_outputs(fw_t *fw, int a, const io_rec_input_t *rin, const tao_c
     o.u.rec_input = *rin;
     io_lcm_post(io, &o);
     if (delivered) io_lcm_post_chunk_record(io, t_us, rin->cycle, delivered);
+    if (gains) {
+      o.kind = IO_OUT_REC_GAINS;
+      o.u.rec_gains.cycle = rin->cycle;
+      o.u.rec_gains.gains = *gains;
+      io_lcm_post(io, &o);
+    }
     o.kind = IO_OUT_REC_OUTPUT;
     io_rec_output_t *ro = &o.u.rec_output;
     ro->cycle = out->cycle;
@@ -280,6 +286,22 @@ static const io_chunk_t *due_chunk(fw_t *fw, int a, int64_t cycle, int64_t t_us)
   return NULL;
 }
 
+/* The core's verdict on a gain change it was offered this cycle, on TAO_EVENT (a refusal with the reason). */
+static void gains_event(fw_t *fw, int a, const io_gains_t *g, int64_t cycle, int64_t t_us) {
+  const tao_core_output_t *out = &fw->out[a];
+  const int arm = fw->opt.arms[a];
+  char text[IO_TEXT_MAX], why[IO_TEXT_MAX - 48];
+  if (out->tel.gains_result == TAO_GAINS_ACCEPTED) {
+    snprintf(text, sizeof text, "%s arm gains seq %lld accepted: ramp %.3g s (%.40s)", io_arm_name[arm],
+             (long long)g->seq, g->ramp_s, g->source);
+  } else {
+    /* The core left its state as it was for a refused change: the same check words the same reason. */
+    tao_core_gains_check(&fw->core[a], &fw->gains_in[a], why, sizeof why);
+    snprintf(text, sizeof text, "%s arm gains seq %lld refused: %s", io_arm_name[arm], (long long)g->seq, why);
+  }
+  post_event(fw, t_us, cycle, arm, EV_GAINS, out->mode, out->mode, out->faults & TAO_FAULT_GAINS_REJECTED, text);
+}
+
 static void fw_cycle(fw_t *fw, int64_t cycle, int64_t t_us, const int fresh[IO_NARMS], int32_t late_ns) {
   int want_chunk = 0;
   for (int a = 0; a < fw->opt.narms; ++a) {
@@ -291,8 +313,16 @@ static void fw_cycle(fw_t *fw, int64_t cycle, int64_t t_us, const int fresh[IO_N
       fw->rezero_done[a] = 1;
     }
     const io_chunk_t *delivered = due_chunk(fw, a, cycle, t_us);
+    io_gains_t gains; /* a gain change goes to the core on the first cycle after it arrived */
+    const io_gains_t *queued = io_lcm_gains_peek(fw->lcm, a);
+    const int have_gains = queued != NULL;
+    if (have_gains) {
+      gains = *queued;
+      io_lcm_gains_pop(fw->lcm, a);
+      fw_gains_to_core(&gains, &fw->gains_in[a]);
+    }
     tao_core_input_t in;
-    fw_input_from_rec(&rin, t_us, delivered ? &fw->chunk_in[a] : NULL, &in);
+    fw_input_from_rec(&rin, t_us, delivered ? &fw->chunk_in[a] : NULL, have_gains ? &fw->gains_in[a] : NULL, &in);
     int64_t t0 = io_now_ns();
     tao_core_step(&fw->core[a], &in, &fw->out[a]);
     int32_t step_ns = fw->opt.lockstep ? 0 : (int32_t)(io_now_ns() - t0); /* lockstep logs stay deterministic */
@@ -302,7 +332,8 @@ static void fw_cycle(fw_t *fw, int64_t cycle, int64_t t_us, const int fresh[IO_N
      * independent and the command carries the cycle of the newest SYNC seen (the state it was computed from). */
     uint32_t cmd_cycle = fw->opt.lockstep ? (uint32_t)cycle : fw->bus[a].sync.cycle;
     io_bus_send_cmd(&fw->bus[a], cmd_cycle, fw_can_mode(out->mode), q_send);
-    post_outputs(fw, a, &rin, out, t_us, step_ns, late_ns, delivered);
+    post_outputs(fw, a, &rin, out, t_us, step_ns, late_ns, delivered, have_gains ? &gains : NULL);
+    if (have_gains) gains_event(fw, a, &gains, cycle, t_us);
     track_mode(fw, a, cycle, t_us);
     if (fresh[a]) fw->have_feedback[a] = 1;
     /* No observation before the robot has been heard from: q would be zeros, and a policy planning from it

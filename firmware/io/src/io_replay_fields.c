@@ -27,7 +27,8 @@ static const field_t kFields[] = {
     FLD(tel.ik_sigma_min, F64, 1), FLD(tel.ik_lambda, F64, 1), FLD(tel.p_contact, F64, 1),
     FLD(tel.chunk_age_s, F64, 1), FLD(tel.chunk_seq, I64, 1), FLD(tel.frames_skipped, I32, 1),
     FLD(tel.chunk_result, I32, 1), FLD(tel.adm_saturated, U32, 1), FLD(tel.rezero_count, U32, 1),
-    FLD(tel.rezero_active, I32, 1),
+    FLD(tel.rezero_active, I32, 1), FLD(tel.gains_result, I32, 1), FLD(tel.gains_seq, I64, 1),
+    FLD(tel.gains_ramp_s, F64, 1),
 };
 #undef FLD
 

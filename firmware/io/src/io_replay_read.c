@@ -8,6 +8,7 @@
 #include "tao/io_chunk_lcm.h"
 #include "tao/io_replay.h"
 #include "tao_rec_chunk_t.h"
+#include "tao_rec_gains_t.h"
 #include "tao_rec_input_t.h"
 #include "tao_rec_meta_t.h"
 #include "tao_rec_output_t.h"
@@ -55,7 +56,7 @@ io_replay_reader_t *io_replay_open(const char *path, io_rec_meta_t *meta, char *
 }
 
 io_rec_kind_t io_replay_next(io_replay_reader_t *r, int64_t *utime, io_rec_input_t *in, io_rec_chunk_t *chunk,
-                             io_rec_output_t *out) {
+                             io_rec_gains_t *gains, io_rec_output_t *out) {
   for (;;) {
     lcm_eventlog_event_t *ev = lcm_eventlog_read_next_event(r->log);
     if (!ev) return IO_REC_END;
@@ -95,6 +96,28 @@ io_rec_kind_t io_replay_next(io_replay_reader_t *r, int64_t *utime, io_rec_input
         chunk->chunk.rx_utime = m.rx_utime;
         tao_rec_chunk_t_decode_cleanup(&m);
         kind = IO_REC_CHUNK;
+      }
+    } else if (!strcmp(ev->channel, "TAO_REC_GAINS")) {
+      tao_rec_gains_t m;
+      if (tao_rec_gains_t_decode(ev->data, 0, ev->datalen, &m) < 0) {
+        kind = IO_REC_ERROR;
+      } else {
+        *utime = m.utime;
+        memset(gains, 0, sizeof *gains);
+        gains->cycle = m.cycle;
+        io_gains_t *g = &gains->gains;
+        g->utime = m.gains.utime;
+        g->seq = m.gains.seq;
+        g->arm = m.gains.arm;
+        memcpy(g->M, m.gains.M, sizeof g->M);
+        memcpy(g->D, m.gains.D, sizeof g->D);
+        memcpy(g->K, m.gains.K, sizeof g->K);
+        g->eta = m.gains.eta;
+        g->blend_time = m.gains.blend_time;
+        g->ramp_s = m.gains.ramp_s;
+        snprintf(g->source, sizeof g->source, "%s", m.gains.source);
+        tao_rec_gains_t_decode_cleanup(&m);
+        kind = IO_REC_GAINS;
       }
     } else if (!strcmp(ev->channel, "TAO_REC_OUTPUT")) {
       tao_rec_output_t m;

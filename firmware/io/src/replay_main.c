@@ -3,8 +3,8 @@
  *   tao_replay LOG [--quiet]
  *
  * The log's meta record carries the configuration text the firmware ran with; every TAO_REC_INPUT (the sensor
- * input of one arm at one cycle) and TAO_REC_CHUNK (a chunk and the cycle that consumed it) is turned into the
- * core's input by fw_input_from_rec() — the same function the live firmware uses — and the core's output is
+ * input of one arm at one cycle), TAO_REC_CHUNK (a chunk and the cycle that consumed it) and TAO_REC_GAINS (an
+ * online gain change and its cycle) is turned into the core's input by fw_input_from_rec() — the same function the live firmware uses — and the core's output is
  * compared byte for byte with the recorded TAO_REC_OUTPUT. Exit 0: bit-exact; 3: divergence (the first one is
  * printed as cycle, arm, field, recorded and replayed values); 1: unusable log or config. */
 #define _GNU_SOURCE
@@ -74,16 +74,18 @@ int main(int argc, char **argv) {
 
   static io_rec_input_t in[IO_NARMS];
   static io_rec_chunk_t ch;
+  static io_rec_gains_t rg;
+  static tao_core_gains_t core_gains[IO_NARMS];
   static io_rec_output_t rec;
   static tao_chunk_t core_chunk[IO_NARMS];
   static tao_core_output_t out;
-  int have_in[IO_NARMS] = {0, 0}, have_chunk[IO_NARMS] = {0, 0};
+  int have_in[IO_NARMS] = {0, 0}, have_chunk[IO_NARMS] = {0, 0}, have_gains[IO_NARMS] = {0, 0};
   int64_t t_in[IO_NARMS] = {0, 0};
-  int64_t utime = 0, outputs = 0, chunks = 0;
+  int64_t utime = 0, outputs = 0, chunks = 0, gain_changes = 0;
   int rc = 0;
   for (;;) {
     io_rec_input_t tmp_in;
-    io_rec_kind_t k = io_replay_next(rd, &utime, &tmp_in, &ch, &rec);
+    io_rec_kind_t k = io_replay_next(rd, &utime, &tmp_in, &ch, &rg, &rec);
     if (k == IO_REC_END) break;
     if (k == IO_REC_ERROR) {
       fprintf(stderr, "tao_replay: undecodable record entry after %" PRId64 " outputs\n", outputs);
@@ -96,13 +98,19 @@ int main(int argc, char **argv) {
       in[a] = tmp_in;
       t_in[a] = utime;
       have_in[a] = 1;
-      have_chunk[a] = 0;
+      have_chunk[a] = have_gains[a] = 0;
     } else if (k == IO_REC_CHUNK) {
       int a = ch.chunk.arm >= 0 && ch.chunk.arm < IO_NARMS ? arm_index[ch.chunk.arm] : -1;
       if (a < 0) continue;
       fw_chunk_to_core(&ch.chunk, &core_chunk[a]);
       have_chunk[a] = 1;
       chunks++;
+    } else if (k == IO_REC_GAINS) {
+      int a = rg.gains.arm >= 0 && rg.gains.arm < IO_NARMS ? arm_index[rg.gains.arm] : -1;
+      if (a < 0) continue;
+      fw_gains_to_core(&rg.gains, &core_gains[a]);
+      have_gains[a] = 1;
+      gain_changes++;
     } else if (k == IO_REC_OUTPUT) {
       int a = rec.arm >= 0 && rec.arm < IO_NARMS ? arm_index[rec.arm] : -1;
       if (a < 0 || !have_in[a] || in[a].cycle != rec.cycle) {
@@ -111,9 +119,10 @@ int main(int argc, char **argv) {
         break;
       }
       tao_core_input_t ci;
-      fw_input_from_rec(&in[a], t_in[a], have_chunk[a] ? &core_chunk[a] : NULL, &ci);
+      fw_input_from_rec(&in[a], t_in[a], have_chunk[a] ? &core_chunk[a] : NULL,
+                        have_gains[a] ? &core_gains[a] : NULL, &ci);
       tao_core_step(&core[a], &ci, &out);
-      have_in[a] = have_chunk[a] = 0;
+      have_in[a] = have_chunk[a] = have_gains[a] = 0;
       outputs++;
       if (rec.raw_size != (int32_t)sizeof out || memcmp(rec.raw, &out, sizeof out) != 0) {
         char field[96], va[64], vb[64];
@@ -127,8 +136,9 @@ int main(int argc, char **argv) {
     }
   }
   if (rc == 0)
-    printf("bit-exact: %" PRId64 " outputs (%d arm(s)), %" PRId64 " chunks replayed from %s (%s run, firmware %s)\n",
-           outputs, meta.narms, chunks, argv[1], meta.rt_mode ? "real-time" : "lockstep", meta.firmware_version);
+    printf("bit-exact: %" PRId64 " outputs (%d arm(s)), %" PRId64 " chunks, %" PRId64 " gain changes replayed from %s "
+           "(%s run, firmware %s)\n", outputs, meta.narms, chunks, gain_changes, argv[1],
+           meta.rt_mode ? "real-time" : "lockstep", meta.firmware_version);
   else if (!quiet && rc == 3)
     printf("after %" PRId64 " bit-exact outputs\n", outputs - 1);
   io_replay_close(rd, &meta);

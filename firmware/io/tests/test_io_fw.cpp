@@ -43,7 +43,7 @@ TEST(IoFw, TheRecordedInputBecomesTheCoreInputFieldForField) {
   for (int j = 0; j < 6; ++j) r.wrench_raw[j] = 10.0 + j;
   static tao_chunk_t chunk;  // only its address matters here
   tao_core_input_t in;
-  fw_input_from_rec(&r, 42000, &chunk, &in);
+  fw_input_from_rec(&r, 42000, &chunk, nullptr, &in);
   EXPECT_EQ(in.cycle, 42);
   EXPECT_EQ(in.t_us, 42000);
   EXPECT_EQ(in.joints.num_joints, TAO_CORE_NJ);

@@ -17,8 +17,8 @@ from typing import Optional, Sequence
 
 import cffi
 
-__all__ = ["ffi", "lib", "ConfigError", "load_config", "Core", "make_chunk", "fault_names", "mode_name",
-           "build_dir"]
+__all__ = ["ffi", "lib", "ConfigError", "load_config", "Core", "make_chunk", "make_gains", "fault_names",
+           "mode_name", "build_dir"]
 
 _ROOT = Path(__file__).resolve().parents[3]
 
@@ -87,6 +87,16 @@ def make_chunk(seq: int, t_obs_us: int, q_target, wrench_d, p_contact: float, fr
     return c
 
 
+def make_gains(seq: int, M, D, K, eta: float, blend_time: float, ramp_time: float):
+    """An online gain change (cdata ``tao_core_gains_t *``, tao/gains.h): M, D, K 6 values each, the gate's eta and
+    blend_time [s], ramped in over ramp_time [s]."""
+    g = ffi.new("tao_core_gains_t *")
+    g.seq = int(seq)
+    g.set.M[0:6], g.set.D[0:6], g.set.K[0:6] = ([float(v) for v in x] for x in (M, D, K))
+    g.set.eta, g.set.blend_time, g.ramp_time = float(eta), float(blend_time), float(ramp_time)
+    return g
+
+
 class Core:
     """One arm's control core. Holds the C state (caller-owned memory, as on the firmware)."""
 
@@ -101,7 +111,7 @@ class Core:
 
     def step(self, cycle: int, t_us: int, q: Sequence[float], wrench_raw: Sequence[float],
              qd: Optional[Sequence[float]] = None, tau: Optional[Sequence[float]] = None,
-             feedback_fresh: bool = True, commands: int = 0, chunk=None, num_joints: int = NJ):
+             feedback_fresh: bool = True, commands: int = 0, chunk=None, num_joints: int = NJ, gains=None):
         """One control cycle; returns a copy of the output (cdata ``tao_core_output_t *``)."""
         i = self._in
         i.cycle, i.t_us = int(cycle), int(t_us)
@@ -113,6 +123,7 @@ class Core:
         i.feedback_fresh = 1 if feedback_fresh else 0
         i.commands = int(commands)
         i.chunk = chunk if chunk is not None else ffi.NULL
+        i.gains = gains if gains is not None else ffi.NULL
         lib.tao_core_step(self._state, i, self._out)
         out = ffi.new("tao_core_output_t *")
         out[0] = self._out[0]

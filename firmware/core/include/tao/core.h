@@ -22,6 +22,7 @@
 
 #include "tao/admittance.h"
 #include "tao/ftcomp.h"
+#include "tao/gains.h"
 #include "tao/gate.h"
 #include "tao/kin.h"
 #include "tao/refproc.h"
@@ -76,6 +77,8 @@ typedef struct {
   int32_t feedback_fresh;         /* 1 if new, E2E-valid joint and wrench frames arrived for this cycle */
   uint32_t commands;              /* TAO_CMD_* bits */
   const tao_chunk_t *chunk;       /* a chunk that arrived since the last cycle, or NULL; read during the call only */
+  const tao_core_gains_t *gains;       /* an online gain change that arrived since the last cycle, or NULL (gains.h);
+                                   * read during the call only */
 } tao_core_input_t;
 
 /* Per-cycle telemetry (not needed to drive the arm; for tuning, plots and logs). */
@@ -96,6 +99,9 @@ typedef struct {
   uint32_t adm_saturated;         /* admittance saturation bits (admittance.h) */
   uint32_t rezero_count;          /* completed F/T re-zeros */
   int32_t rezero_active;          /* 1 while a re-zero is averaging */
+  int32_t gains_result;           /* tao_gains_result_t of a gain change offered this cycle, -1 if none */
+  int64_t gains_seq;              /* seq of the last accepted gain change (-1 before the first) */
+  double gains_ramp_s;            /* its ramp phase [0, 1] (1 = the gains in force are its values) */
 } tao_core_telemetry_t;
 
 /* The output of one cycle. */
@@ -124,6 +130,7 @@ typedef struct {
   tao_admittance_state_t adm;
   tao_gate_state_t gate;
   tao_refproc_state_t ref;
+  tao_gains_state_t gains;        /* online gain changes: p.admittance M, D, K and p.gate eta, blend_time follow it */
   /* States */
   int32_t mode;
   uint32_t faults_latched;
@@ -146,6 +153,11 @@ int tao_core_params_check(const tao_core_params_t *p, char *msg, size_t msg_len)
 
 /* Initialise `core` (validates params first). 0 on success, -1 on invalid params (msg as above). */
 int tao_core_init(tao_core_t *core, const tao_core_params_t *p, char *msg, size_t msg_len);
+
+/* Would `g` be accepted as the next gain change? tao_gains_result_t; on a refusal msg (if given) names why, with
+ * the config loader's words for a value out of range ("admittance.D[2] = -5: allowed (0, 1e+06]"). The step
+ * calls it (msg NULL) for in->gains; the I/O layer calls it again to word the event of a refusal. */
+int tao_core_gains_check(const tao_core_t *core, const tao_core_gains_t *g, char *msg, size_t msg_len);
 
 /* One control cycle. Never fails: bad input is a fault code in `out`. Returns out->mode. */
 int tao_core_step(tao_core_t *core, const tao_core_input_t *in, tao_core_output_t *out);

@@ -43,7 +43,7 @@ typedef struct {
   int64_t seq;       /* strictly increasing per arm */
   tao_gain_set_t set;
   double ramp_time;  /* [s], dt <= ramp_time <= TAO_GAINS_RAMP_MAX_S */
-} tao_gains_t;
+} tao_core_gains_t;
 
 /* Why a change was refused (output tel.gains_result; -1 = no change offered this cycle). */
 typedef enum {

@@ -42,8 +42,9 @@ typedef enum {
   TAO_FAULT_REZERO_REJECTED = 1u << 12, /* re-zero commanded in contact (or during a blend): ignored */
   TAO_FAULT_CYCLE_SKIPPED = 1u << 13,   /* cycle index jumped by more than 1 (overrun upstream): counted */
   TAO_FAULT_COMMAND_INVALID = 1u << 14, /* unknown command bits: ignored, counted */
+  TAO_FAULT_GAINS_REJECTED = 1u << 15,  /* online gain change out of bounds / order / ramp: refused whole (gains.h) */
 } tao_fault_t;
-#define TAO_FAULT_COUNT 15
+#define TAO_FAULT_COUNT 16
 #define TAO_FAULTS_FATAL                                                                                 \
   (TAO_FAULT_JOINT_NONFINITE | TAO_FAULT_JOINT_SIZE | TAO_FAULT_JOINT_RANGE | TAO_FAULT_WRENCH_NONFINITE | \
    TAO_FAULT_WRENCH_LIMIT | TAO_FAULT_TIME | TAO_FAULT_FEEDBACK_LOST | TAO_FAULT_KINEMATICS)

@@ -8,8 +8,10 @@
  *     record entries (and everything published, except io stats) into the LCM event log.
  * The loop side (io_lcm_chunk_*, io_lcm_post) is wait-free: no locks, no allocation, no syscalls.
  *
- * Channels: TAO_CHUNK_RIGHT/LEFT (in); TAO_STATE_<ARM>, TAO_TELEMETRY_<ARM>, TAO_EVENT, TAO_IO_STATS (out);
- * TAO_REC_META, TAO_REC_INPUT, TAO_REC_CHUNK, TAO_REC_OUTPUT (log only). */
+ *   - receives TAO_GAINS_<ARM> (online gain changes), pre-checks and decodes them and pushes them into a second
+ *     per-arm ring; their values are the core's to judge (tao_core_gains_check), so only the form is checked here.
+ * Channels: TAO_CHUNK_RIGHT/LEFT, TAO_GAINS_RIGHT/LEFT (in); TAO_STATE_<ARM>, TAO_TELEMETRY_<ARM>, TAO_EVENT,
+ * TAO_IO_STATS (out); TAO_REC_META, TAO_REC_INPUT, TAO_REC_CHUNK, TAO_REC_GAINS, TAO_REC_OUTPUT (log only). */
 #ifndef TAO_IO_LCM_H
 #define TAO_IO_LCM_H
 
@@ -36,7 +38,22 @@ typedef enum {
   IO_OUT_REC_CHUNK,
   IO_OUT_REC_OUTPUT,
   IO_OUT_FLUSH, /* flush the log to disk (sent at shutdown) */
+  IO_OUT_REC_GAINS,
 } io_out_kind_t;
+
+/* An online gain change as received (tao.gains_t), fixed size. */
+typedef struct {
+  int64_t utime, seq;
+  int32_t arm, pad_;
+  double M[6], D[6], K[6];
+  double eta, blend_time, ramp_s;
+  char source[48];  /* truncated, NUL-terminated */
+} io_gains_t;
+
+typedef struct {
+  int64_t cycle;
+  io_gains_t gains;
+} io_rec_gains_t;
 
 /* Plain-value mirrors of the LCM types (fixed arrays instead of lcm-gen's pointers). */
 typedef struct {
@@ -109,6 +126,7 @@ typedef struct {
     io_rec_input_t rec_input;
     int64_t rec_chunk_cycle; /* IO_OUT_REC_CHUNK: the chunk itself travels in the chunk-record ring */
     io_rec_output_t rec_output;
+    io_rec_gains_t rec_gains;
   } u;
 } io_out_t;
 
@@ -156,6 +174,15 @@ int io_lcm_chunk_wait(io_lcm_t *io, int a, int64_t timeout_ns);
 
 /* Raw pre-check of an encoded tao_chunk_t before lcm's decoder allocates by its counts (exposed for the fuzzer). */
 io_chunk_reason_t io_chunk_precheck(const void *buf, size_t len);
+
+/* Loop side: the gain change queued for arm a (NULL if none), and its removal. */
+const io_gains_t *io_lcm_gains_peek(io_lcm_t *io, int a);
+void io_lcm_gains_pop(io_lcm_t *io, int a);
+/* Gain changes received and queued, and those refused on form (not decodable, wrong arm, ring full). */
+void io_lcm_gains_counts(io_lcm_t *io, int64_t *ok, int64_t *rejected);
+
+/* Raw pre-check of an encoded tao_gains_t (its one string's length prefix must end the message): 0 or -1. */
+int io_gains_precheck(const void *buf, size_t len);
 
 #ifdef __cplusplus
 }

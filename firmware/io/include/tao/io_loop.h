@@ -2,8 +2,8 @@
  *
  * One cycle (fw_cycle), for every arm in core order:
  *   feedback of the bus -> rec_input (the input as recorded) -> tao_core_input_t (fw_input_from_rec: the SAME
- *   function rebuilds it in replay) -> chunk due this cycle -> tao_core_step -> JOINT_CMD on the bus
- *   -> record (input, chunk, output), telemetry (decimated), 30 Hz state, events, 1 Hz io stats.
+ *   function rebuilds it in replay) -> chunk due this cycle, gain change that arrived -> tao_core_step -> JOINT_CMD
+ *   on the bus -> record (input, chunk, gains, output), telemetry (decimated), 30 Hz state, events, 1 Hz io stats.
  * Nothing on this path allocates, locks or makes a blocking syscall; the lockstep wait for SYNC is the clock
  * itself, and the wait for a synchronous chunk (lockstep --sync-policy) is simulated inference time. */
 #ifndef TAO_IO_LOOP_H
@@ -66,6 +66,7 @@ typedef struct {
   io_rt_clock_t clock;
   fw_pending_chunk_t pend[IO_NARMS];
   tao_chunk_t chunk_in[IO_NARMS];   /* the core's chunk, filled from the io_chunk_t on delivery */
+  tao_core_gains_t gains_in[IO_NARMS];   /* the core's gain change, filled from the io_gains_t on delivery */
   int32_t last_mode[IO_NARMS];
   uint32_t last_latched[IO_NARMS];
   int rezero_done[IO_NARMS];
@@ -88,10 +89,13 @@ int fw_run(fw_t *fw, volatile int *stop);
 /* Safe hold on every bus (HOLD at the last command), final events, flush the log, close everything. */
 void fw_shutdown(fw_t *fw, const char *why);
 
-/* The single place where the recorded input becomes the core's input (live and replay). */
-void fw_input_from_rec(const io_rec_input_t *r, int64_t t_us, const tao_chunk_t *chunk, tao_core_input_t *in);
+/* The single place where the recorded input becomes the core's input (live and replay); chunk, gains: NULL if none. */
+void fw_input_from_rec(const io_rec_input_t *r, int64_t t_us, const tao_chunk_t *chunk, const tao_core_gains_t *gains,
+                       tao_core_input_t *in);
 /* io_chunk_t (LCM side) -> the core's chunk. */
 void fw_chunk_to_core(const io_chunk_t *c, tao_chunk_t *out);
+/* io_gains_t (LCM side) -> the core's gain change. */
+void fw_gains_to_core(const io_gains_t *g, tao_core_gains_t *out);
 /* Core mode -> CMD_MODE on the bus. */
 uint8_t fw_can_mode(int32_t core_mode);
 

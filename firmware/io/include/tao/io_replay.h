@@ -22,7 +22,9 @@ typedef struct {
   int8_t rt_mode;
 } io_rec_meta_t;
 
-typedef enum { IO_REC_NONE = 0, IO_REC_INPUT, IO_REC_CHUNK, IO_REC_OUTPUT, IO_REC_END, IO_REC_ERROR } io_rec_kind_t;
+typedef enum {
+  IO_REC_NONE = 0, IO_REC_INPUT, IO_REC_CHUNK, IO_REC_OUTPUT, IO_REC_GAINS, IO_REC_END, IO_REC_ERROR
+} io_rec_kind_t;
 
 typedef struct io_replay_reader io_replay_reader_t;
 
@@ -30,7 +32,7 @@ typedef struct io_replay_reader io_replay_reader_t;
 io_replay_reader_t *io_replay_open(const char *path, io_rec_meta_t *meta, char *err, size_t errlen);
 /* Next record entry (other channels are skipped). *utime = the message's utime (core time [us]). */
 io_rec_kind_t io_replay_next(io_replay_reader_t *r, int64_t *utime, io_rec_input_t *in, io_rec_chunk_t *chunk,
-                             io_rec_output_t *out);
+                             io_rec_gains_t *gains, io_rec_output_t *out);
 void io_replay_close(io_replay_reader_t *r, io_rec_meta_t *meta);
 
 #ifdef __cplusplus
