@@ -14,8 +14,8 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from hil_helpers import CONFIG, ROOT, TOOLS
-import calibrate_ft
-import config_edit
+from taohil import config_edit
+from taohil import ftcalib as calibrate_ft
 
 SCENE = os.path.join(TOOLS, "hil_scenes", "free_right.toml")
 

@@ -1,4 +1,4 @@
-"""tools/lcmlog2mcap.py: LCM logs -> MCAP with Foxglove's schemas, read back with the `mcap` reader and protobuf.
+"""tools/lcmlog2mcap.py (taohil.lcm_mcap): LCM logs -> MCAP with Foxglove's schemas, read back with the `mcap` reader and protobuf.
 
 A log written here with known values is converted and every value compared (float64 goes through protobuf and
 JSON unchanged, so equality is exact); then a real lockstep HIL episode's all-channel log is converted and every
@@ -14,7 +14,7 @@ from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
 from mcap.reader import make_reader
 
 from hil_helpers import run_episode
-import lcmlog2mcap
+from taohil import lcm_mcap as lcmlog2mcap
 from tao import event_t, sim_object_t, sim_truth_t, state_t, telemetry_batch_t, telemetry_t
 
 NAMES = lcmlog2mcap.arm_joint_names()

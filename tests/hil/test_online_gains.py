@@ -9,11 +9,9 @@ import numpy as np
 import pytest
 
 from hil_helpers import TOOLS, config, run_episode
-import config_edit  # noqa: F401  (puts firmware/python, tao_firmware, on the path)
-import hil_log
-import replay
 from tao import rec_gains_t, rec_output_t
 from tao_firmware import ffi, lib
+from taohil import hil_log, replay
 
 SET_GAINS = os.path.join(TOOLS, "set_gains.py")
 T_CHANGE, RAMP = 7.0, 0.3  # [s] inside the script's second force plateau (15 N, 6.3 .. 7.8 s)

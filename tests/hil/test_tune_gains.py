@@ -11,8 +11,8 @@ import numpy as np
 import pytest
 
 from hil_helpers import CONFIG, ROOT, TOOLS, config
-import config_edit
-import tune_gains
+from taohil import config_edit
+from taohil import tuning as tune_gains
 
 
 def tune(*args, timeout=400):

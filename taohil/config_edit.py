@@ -12,13 +12,8 @@ table's header; a missing table is appended at the end of the file ([arm.<name>.
 from __future__ import annotations
 
 import math
-import os
 import re
-import sys
 import tomllib
-
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-sys.path.insert(0, os.path.join(ROOT, "firmware", "python"))
 
 
 def fmt(v) -> str:
