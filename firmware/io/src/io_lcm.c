@@ -3,6 +3,7 @@
 #define _GNU_SOURCE
 #include "tao/io_lcm.h"
 #include "tao/io_chunk_lcm.h"
+#include "tao/io_gains_lcm.h"
 
 #include <errno.h>
 #include <lcm/eventlog.h>
@@ -164,17 +165,7 @@ static void on_gains(const lcm_recv_buf_t *rbuf, const char *channel, void *user
     atomic_fetch_add(&io->gains_rej, 1);
     return;
   }
-  memset(slot, 0, sizeof *slot);
-  slot->utime = msg.utime;
-  slot->seq = msg.seq;
-  slot->arm = msg.arm;
-  memcpy(slot->M, msg.M, sizeof slot->M);
-  memcpy(slot->D, msg.D, sizeof slot->D);
-  memcpy(slot->K, msg.K, sizeof slot->K);
-  slot->eta = msg.eta;
-  slot->blend_time = msg.blend_time;
-  slot->ramp_s = msg.ramp_s;
-  snprintf(slot->source, sizeof slot->source, "%s", msg.source);
+  io_gains_fill(&msg, slot);
   tao_gains_t_decode_cleanup(&msg);
   io_spsc_push_commit(&io->gains_q[ctx->a]);
   atomic_fetch_add(&io->gains_ok, 1);

@@ -6,6 +6,7 @@
 #include <string.h>
 
 #include "tao/io_chunk_lcm.h"
+#include "tao/io_gains_lcm.h"
 #include "tao/io_replay.h"
 #include "tao_rec_chunk_t.h"
 #include "tao_rec_gains_t.h"
@@ -103,19 +104,8 @@ io_rec_kind_t io_replay_next(io_replay_reader_t *r, int64_t *utime, io_rec_input
         kind = IO_REC_ERROR;
       } else {
         *utime = m.utime;
-        memset(gains, 0, sizeof *gains);
         gains->cycle = m.cycle;
-        io_gains_t *g = &gains->gains;
-        g->utime = m.gains.utime;
-        g->seq = m.gains.seq;
-        g->arm = m.gains.arm;
-        memcpy(g->M, m.gains.M, sizeof g->M);
-        memcpy(g->D, m.gains.D, sizeof g->D);
-        memcpy(g->K, m.gains.K, sizeof g->K);
-        g->eta = m.gains.eta;
-        g->blend_time = m.gains.blend_time;
-        g->ramp_s = m.gains.ramp_s;
-        snprintf(g->source, sizeof g->source, "%s", m.gains.source);
+        io_gains_fill(&m.gains, &gains->gains);
         tao_rec_gains_t_decode_cleanup(&m);
         kind = IO_REC_GAINS;
       }

@@ -9,9 +9,8 @@
 #include <vector>
 
 #include "tao/io_config.h"
-#include "tao/io_lcm.h"
+#include "tao/io_gains_lcm.h"
 #include "tao/io_loop.h"
-#include "tao_gains_t.h"
 
 namespace {
 
@@ -72,14 +71,8 @@ TEST(IoGains, MutationFuzzNeverPutsABadValueInForce) {
     tao_gains_t m;
     if (tao_gains_t_decode(b.data(), 0, static_cast<int>(b.size()), &m) < 0) continue;
     ++decoded;
-    io_gains_t g{};
-    g.seq = m.seq;
-    std::memcpy(g.M, m.M, sizeof g.M);
-    std::memcpy(g.D, m.D, sizeof g.D);
-    std::memcpy(g.K, m.K, sizeof g.K);
-    g.eta = m.eta;
-    g.blend_time = m.blend_time;
-    g.ramp_s = m.ramp_s;
+    io_gains_t g;
+    io_gains_fill(&m, &g);  // the receive path's own copy
     tao_gains_t_decode_cleanup(&m);
     tao_core_gains_t cg;
     fw_gains_to_core(&g, &cg);
