@@ -4,12 +4,11 @@
  *   - receives TAO_CHUNK_<ARM>, pre-checks the raw bytes (sizes, before lcm's decoder allocates by them),
  *     decodes, validates (tao/io_chunk.h), counts every reject by reason, and pushes accepted chunks into a
  *     per-arm SPSC ring that the loop pops;
+ *   - receives TAO_GAINS_<ARM> (online gain changes), pre-checks and decodes them and pushes them into a second
+ *     per-arm ring; their values are the core's to judge (tao_core_gains_check), so only the form is checked here;
  *   - drains the loop's outbound SPSC ring: publishes state / telemetry / events / stats on LCM and writes the
  *     record entries (and everything published, except io stats) into the LCM event log.
- * The loop side (io_lcm_chunk_*, io_lcm_post) is wait-free: no locks, no allocation, no syscalls.
- *
- *   - receives TAO_GAINS_<ARM> (online gain changes), pre-checks and decodes them and pushes them into a second
- *     per-arm ring; their values are the core's to judge (tao_core_gains_check), so only the form is checked here.
+ * The loop side (io_lcm_chunk_*, io_lcm_gains_*, io_lcm_post) is wait-free: no locks, no allocation, no syscalls.
  * Channels: TAO_CHUNK_RIGHT/LEFT, TAO_GAINS_RIGHT/LEFT (in); TAO_STATE_<ARM>, TAO_TELEMETRY_<ARM>, TAO_EVENT,
  * TAO_IO_STATS (out); TAO_REC_META, TAO_REC_INPUT, TAO_REC_CHUNK, TAO_REC_GAINS, TAO_REC_OUTPUT (log only). */
 #ifndef TAO_IO_LCM_H
@@ -56,22 +55,28 @@ typedef struct {
 } io_rec_gains_t;
 
 /* Plain-value mirrors of the LCM types (fixed arrays instead of lcm-gen's pointers). */
+
+/* What every per-cycle message of one arm begins with (state, telemetry, record output). */
 typedef struct {
   int64_t cycle;
-  int8_t arm, gate, mode, chunk_request;
-  int32_t faults;
+  int8_t arm, gate, mode; /* tao_arm_t, the gate g, tao_mode_t */
+  int32_t faults;         /* tao_fault_t bits raised this cycle (the state adds the latched ones) */
+} io_arm_head_t;
+
+typedef struct {
+  io_arm_head_t head;
+  int8_t chunk_request;
   int64_t chunk_seq;
-  double q[IO_NJ], qd[IO_NJ], q_cmd[IO_NJ];
+  double q[TAO_KIN_NJ], qd[TAO_KIN_NJ], q_cmd[TAO_KIN_NJ];
   double wrench_ext[6], p_tool[3], R_tool[9];
 } io_state_t;
 
 enum { IO_TELEMETRY_BATCH_MAX = 64 };
 
 typedef struct {
-  int64_t cycle;
-  int8_t arm, gate, mode;
-  int32_t faults, step_ns, wake_late_ns;
-  double q[IO_NJ], qd[IO_NJ], q_pos[IO_NJ], q_cmd[IO_NJ];
+  io_arm_head_t head;
+  int32_t step_ns, wake_late_ns;
+  double q[TAO_KIN_NJ], qd[TAO_KIN_NJ], q_pos[TAO_KIN_NJ], q_cmd[TAO_KIN_NJ];
   double wrench_ext[6], wrench_d[6], wrench_raw[6];
   double blend_s;
 } io_telemetry_t;
@@ -97,7 +102,7 @@ typedef struct {
   int64_t cycle;
   int8_t arm, feedback_fresh;
   int32_t joint_status, wrench_status, commands;
-  double q[IO_NJ], qd[IO_NJ], tau[IO_NJ], wrench_raw[6];
+  double q[TAO_KIN_NJ], qd[TAO_KIN_NJ], tau[TAO_KIN_NJ], wrench_raw[6];
 } io_rec_input_t;
 
 typedef struct {
@@ -106,10 +111,8 @@ typedef struct {
 } io_rec_chunk_t;
 
 typedef struct {
-  int64_t cycle;
-  int8_t arm, mode, gate;
-  int32_t faults;
-  double q_cmd[IO_NJ];
+  io_arm_head_t head;
+  double q_cmd[TAO_KIN_NJ];
   int32_t raw_size;
   unsigned char raw[IO_REC_RAW_MAX];
 } io_rec_output_t;
