@@ -500,7 +500,7 @@ std::vector<tao_core_output_t> PressAndChangeGains(double ramp_s, double d0, dou
   const size_t start = h->log.size();
   const tao_core_gains_t g = GainsZ(h->p, 1, 1.0, 400.0, 300.0, ramp_s);
   for (int k = 0; k < 4000; ++k) {
-    tao_chunk_t c = HoldChunk(k / 200 + 1, h->world.t_us, kHome, wrench_d, 1.0);
+    tao_core_chunk_t c = HoldChunk(k / 200 + 1, h->world.t_us, kHome, wrench_d, 1.0);
     tao_core_input_t in;
     h->world.Input(&in, k % 200 == 0 ? &c : nullptr, TAO_CMD_ENABLE);
     if (k == 2000) in.gains = &g;
