@@ -21,7 +21,10 @@ Metrics per run: rise time (10-90 %), overshoot (past the final value, % of the 
 from +-5 % of the step around the final value), steady-state error (final value - target; contact: F_ext - F_d,
 which the anchor stiffness sets to K (x - x_d)), ITAE (integral of t |y - target| / |step|), peak contact force
 at entry, command-step bound (max |q_cmd(k) - q_cmd(k-1)| over joints and cycles, against qd_max dt), faults,
-contact lost, stable (no fault, no loss of contact, settled within the window).
+contact lost, stable (no fault, no loss of contact, settled within the window). The gate experiment's own: when
+the gate opened and the tool first touched (touched in position control if before), the entry peak, the residual
+at the gate's close, the recovery time (close -> the command is the position reference again: blend_time) and the
+largest command step from the close on.
 
 autotune: minimises the sum over both surfaces of the contact step's ITAE over the z axis's damping (and
 virtual mass with --tune M D), subject to overshoot <= --max-overshoot on each surface and stability (a run
@@ -224,12 +227,21 @@ def analyse(kind: str, log_path: str, params, info: dict, axis: int) -> dict:
         m["touch_s"] = float(t[touch[0]]) if touch.size else float("nan")
         m["touched_in_position_mode"] = bool(touch.size and (not len(on) or touch[0] < on[0]))
         m["peak_entry_N"] = float(np.max(f[(t >= info["t_descend"]) & (t < info["t_release"])]))
-        step = np.abs(np.diff(tel.q_cmd, axis=0))
-        rel = np.flatnonzero(t[1:] >= info["t_release"])
-        m["cmd_step_exit_rad"] = float(step[rel].max()) if rel.size else float("nan")
-        resid = np.max(np.abs(tel.q_cmd - tel.q_pos), axis=1)
-        after = np.flatnonzero((t >= info["t_release"]) & (resid > 1e-4))
-        m["exit_settle_s"] = float(t[after[-1]] - info["t_release"]) if after.size else 0.0
+        # Recovery: from the cycle the gate closes (p_c drops at the release) the residual q_cmd - q_pos is
+        # blended out along w(s); the blend ends when the command is the position reference again, bit for bit.
+        m["gate_close_s"], m["recovery_s"], m["exit_residual_rad"] = float("nan"), float("nan"), float("nan")
+        m["cmd_step_exit_rad"] = float("nan")
+        if len(off):
+            i_off = int(off[-1])
+            resid = np.max(np.abs(tel.q_cmd[i_off:] - tel.q_pos[i_off:]), axis=1)
+            left = np.flatnonzero(resid != 0.0)
+            m["gate_close_s"] = float(t[i_off])
+            if not left.size:
+                m["recovery_s"] = 0.0
+            elif i_off + left[-1] + 1 < len(t):  # else still blending when the log ends: nan
+                m["recovery_s"] = float(t[i_off + left[-1] + 1] - t[i_off])
+            m["exit_residual_rad"] = float(resid[0])
+            m["cmd_step_exit_rad"] = float(np.abs(np.diff(tel.q_cmd[i_off - 1:], axis=0)).max())
         m["stable"] = not m["faults"]
         m["series"] = {"t": t, "y": f, "target": tel.wrench_d[:, 2], "t_step": info["t_descend"],
                        "label": "F_ext,z [N]", "gate": tel.gate}
@@ -304,13 +316,22 @@ METRIC_COLS = [("rise_s", "rise [s]", "{:.3f}"), ("overshoot_pct", "overshoot [%
                ("settling_s", "settle [s]", "{:.3f}"), ("ss_error", "ss error", "{:+.4f}"), ("itae", "ITAE [s^2]", "{:.4f}"),
                ("peak_entry_N", "entry peak [N]", "{:.2f}"), ("cmd_step_rad", "cmd step [mrad]", "{:.3f}"),
                ("stable", "stable", "{}")]
+# The gate experiment's own: when the gate opened and the tool touched, the entry peak, the recovery blend.
+GATE_COLS = [("gate_open_s", "gate open [s]", "{:.3f}"), ("touch_s", "touch [s]", "{:.3f}"),
+             ("touched_in_position_mode", "touched in position", "{}"), ("peak_entry_N", "entry peak [N]", "{:.2f}"),
+             ("recovery_s", "recovery [s]", "{:.3f}"), ("cmd_step_exit_rad", "exit cmd step [mrad]", "{:.3f}"),
+             ("cmd_step_rad", "cmd step [mrad]", "{:.3f}"), ("stable", "stable", "{}")]
+
+
+def columns_of(experiment: str) -> list[tuple[str, str, str]]:
+    return GATE_COLS if experiment.startswith("gate") else METRIC_COLS
 
 
 def fmt_metric(m: dict, key: str, f: str) -> str:
     v = m.get(key)
     if v is None:
         return "-"
-    if key == "cmd_step_rad":
+    if key in ("cmd_step_rad", "cmd_step_exit_rad"):
         v = v * 1e3
     if isinstance(v, float) and math.isnan(v):
         return "-"
@@ -323,11 +344,12 @@ def print_table(title: str, rows: list[tuple[str, str, dict]]):
     t = Table(title=title)
     t.add_column("value")
     t.add_column("experiment")
-    for _, h, _ in METRIC_COLS:
+    cols = columns_of(rows[0][1]) if rows else METRIC_COLS  # one experiment kind per run of the tool
+    for _, h, _ in cols:
         t.add_column(h, justify="right")
     t.add_column("faults")
     for val, exp, m in rows:
-        t.add_row(val, exp, *[fmt_metric(m, k, f) for k, _, f in METRIC_COLS], ",".join(m.get("faults", [])) or "-")
+        t.add_row(val, exp, *[fmt_metric(m, k, f) for k, _, f in cols], ",".join(m.get("faults", [])) or "-")
     Console().print(t)
 
 
@@ -372,6 +394,10 @@ def plot_metrics(values: list[float], results: dict, param: str, path: str) -> s
     exps = sorted({e for r in results.values() for e in r})
     keys = [("rise_s", "rise [s]"), ("overshoot_pct", "overshoot [%]"), ("settling_s", "settling [s]"),
             ("ss_error", "steady-state error"), ("peak_entry_N", "entry peak [N]"), ("cmd_step_rad", "cmd step [rad]")]
+    if exps and all(e.startswith("gate") for e in exps):
+        keys = [("gate_open_s", "gate open [s]"), ("touch_s", "touch [s]"), ("peak_entry_N", "entry peak [N]"),
+                ("recovery_s", "recovery [s]"), ("cmd_step_exit_rad", "exit cmd step [rad]"),
+                ("exit_residual_rad", "residual at exit [rad]")]
     fig, axes = plt.subplots(2, 3, figsize=(13, 6.5))
     labels = list(results)
     for ax, (k, lab) in zip(axes.ravel(), keys):

@@ -90,6 +90,34 @@ def test_autotune_writes_a_validated_config_with_the_feasible_gain(tmp_path, bin
     assert os.path.getsize(tmp_path / "autotune_report.png") > 10000
 
 
+def test_a_gate_sweep_shows_the_threshold_and_the_recovery_time(tmp_path, binaries):
+    """The gate experiment: p_c ramps 0 -> 1 over the 2 s descent, so the gate opens 2 s x (0.9 - 0.3) = 1.2 s
+    later at eta = 0.9 than at 0.3 (to one 30 Hz frame of the chunk's p_c samples). The reference (minimum jerk
+    from 2 cm above to 4 mm below the top) crosses the top when p_c = s* with minjerk(s*) = 20/24: between the
+    two thresholds, so the early gate meets the pad in force control and the late one in position control, where
+    the reference 4 mm deep presses the pad k_s x 4 mm = 8 N (10 %: servo lag, ODE's soft contact) against the
+    5 N of F_d. At the release the residual is blended out along w(s) in exactly gate.blend_time (set here to
+    0.25 s against the default 0.5), to one cycle: afterwards the command is the position reference bit for bit."""
+    tune("sweep", "--experiment", "gate", "--surface", "compliant", "--param", "gate.eta", "--values", "0.3", "0.9",
+         "--set", "gate.blend_time=0.25", "--out", str(tmp_path))
+    res = json.load(open(tmp_path / "sweep.json"))["results"]
+    early, late = res["gate.eta=0.3"]["gate-compliant"], res["gate.eta=0.9"]["gate-compliant"]
+    s = np.linspace(0, 1, 100001)
+    s_top = s[np.argmax(10 * s**3 - 15 * s**4 + 6 * s**5 >= 20 / 24)]
+    assert 0.3 < s_top < 0.9, "the experiment's design: the reference crosses the top between the thresholds"
+    for m in (early, late):
+        assert m["stable"] and not m["faults"]
+        assert m["recovery_s"] == pytest.approx(0.25, abs=1.5e-3)
+        assert m["exit_residual_rad"] > 1e-3, "a residual to blend out"
+        assert m["cmd_step_exit_rad"] <= m["cmd_step_limit_rad"]
+    assert late["gate_open_s"] - early["gate_open_s"] == pytest.approx(2.0 * 0.6, abs=1 / 30)
+    assert not early["touched_in_position_mode"] and early["gate_open_s"] < early["touch_s"]
+    assert late["touched_in_position_mode"] and late["touch_s"] < late["gate_open_s"]
+    assert late["peak_entry_N"] == pytest.approx(k_surface("compliant") * 0.004, rel=0.10)
+    assert early["peak_entry_N"] < late["peak_entry_N"]
+    assert os.path.getsize(tmp_path / "sweep_metrics.png") > 10000
+
+
 def test_overrides_are_validated_by_the_firmwares_loader():
     text = open(CONFIG).read()
     assert config_edit.validate(config_edit.apply_overrides(text, ["gate.eta=0.7"])).arm[0].gate.eta == 0.7
