@@ -43,22 +43,24 @@ def test_contact_step_on_the_compliant_surface_settles_where_the_anchor_stiffnes
     assert os.path.exists(tmp_path / "step.png")
 
 
-def test_free_space_rotation_step_follows_the_second_order_law(tmp_path, binaries):
-    """Gate on in free space, a torque step tau about x: M e'' + D e' + K e = -tau settles at -tau/K, through
-    the roots of M s^2 + D s + K (0.05, 2, 5: -2.68 and -37.3 1/s). The 10-90 % rise time of that law, computed
-    here from its closed-form step response, is matched within 10 % (the step reaches the core as a 33 ms ramp,
-    the frames' linear interpolation, and the arm follows through the servo's 17 ms lag: measured 7 % shorter)
-    and the final angle within 2 % (the window is 6 slow time constants: e^-6)."""
-    tune("step", "--experiment", "free", "--axis", "rx", "--out", str(tmp_path))
-    m = json.load(open(tmp_path / "step.json"))["free-free-rx"]
+@pytest.mark.parametrize("axis,index,magnitude", [("rx", 3, 0.25), ("x", 0, 5.0)])
+def test_free_space_step_follows_the_second_order_law(tmp_path, binaries, axis, index, magnitude):
+    """Gate on in free space, a step of F_d on one axis (rotation: 0.25 N m about x; translation: 5 N along x):
+    M e'' + D e' + K e = -F_d settles at -F_d/K through the roots of M s^2 + D s + K (rx 0.05, 2, 5: -2.68 and
+    -37.3 1/s; x 2, 150, 100: -0.67 and -74.3 1/s). The 10-90 % rise time of that law, computed here from its
+    closed-form step response, is matched within 10 % (the step reaches the core as a 33 ms ramp, the frames'
+    linear interpolation, and the arm follows through the servo's 17 ms lag: measured 7 % shorter on rx) and the
+    final displacement within 2 % (the window is 6 slow time constants: e^-6)."""
+    tune("step", "--experiment", "free", "--axis", axis, "--out", str(tmp_path))
+    m = json.load(open(tmp_path / "step.json"))[f"free-free-{axis}"]
     adm = config()["common"]["admittance"]
-    M, D, K = adm["M"][3], adm["D"][3], adm["K"][3]
+    M, D, K = adm["M"][index], adm["D"][index], adm["K"][index]
     p1, p2 = sorted(-np.roots([M, D, K]).real)
-    t = np.linspace(0, 10, 200001)
+    t = np.linspace(0, 15, 300001)
     y = 1 - (p2 * np.exp(-p1 * t) - p1 * np.exp(-p2 * t)) / (p2 - p1)
     rise = t[np.argmax(y >= 0.9)] - t[np.argmax(y >= 0.1)]
     assert m["rise_s"] == pytest.approx(rise, rel=0.10)
-    assert abs(m["ss_error"]) < 0.02 * 0.25 / K
+    assert abs(m["ss_error"]) < 0.02 * magnitude / K
     assert m["stable"] and m["overshoot_pct"] < 2.0, "an overdamped law does not overshoot"
 
 
