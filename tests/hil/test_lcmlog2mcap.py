@@ -207,3 +207,37 @@ def test_a_real_lockstep_run_converts_completely(tmp_path, binaries):
         assert [j.position for j in m.joints] == list(samples[k].q)
         w = mc.by_topic["TAO_TELEMETRY_RIGHT/wrench_ext"][k][1]
         assert [w["force"][a] for a in "xyz"] == list(samples[k].wrench_ext[:3])
+
+
+@pytest.mark.skipif(lcmlog2mcap.IMAGE_T is None, reason="tao.image_t (the cameras' type, CONTRACTS.md section 2) "
+                    "is not in this tree's lcmtypes yet")
+def test_camera_images_become_raw_images_pixel_for_pixel(tmp_path):
+    """tao.image_t (rgb8, row-major, top row first) -> foxglove.RawImage with the same pixels, size and time; an
+    image whose data is shorter than width x height x 3 is skipped and counted, not written broken."""
+    path, out = str(tmp_path / "cam.lcmlog"), str(tmp_path / "cam.mcap")
+    log = lcm.EventLog(path, "w", overwrite=True)
+    rng = np.random.default_rng(3)
+    frames = []
+    for k in range(3):
+        m = lcmlog2mcap.IMAGE_T()
+        m.utime, m.cycle, m.seq, m.camera = 33000 * k, 33 * k, k, "wrist_right"
+        m.width, m.height, m.encoding = 8, 5, "rgb8"
+        px = rng.integers(0, 256, (m.height, m.width, 3), dtype=np.uint8)
+        m.data = px.tobytes()
+        m.size = len(m.data)
+        if k == 2:  # broken: one row short
+            m.data = m.data[: -m.width * 3]
+            m.size = len(m.data)
+        frames.append(px)
+        log.write_event(m.utime, "TAO_CAMERA_WRIST_RIGHT", m.encode())
+    log.close()
+    res = lcmlog2mcap.convert(path, out, time="utime")
+    mc = McapFile(out)
+    assert mc.schema["TAO_CAMERA_WRIST_RIGHT"][:2] == ("foxglove.RawImage", "protobuf")
+    imgs = mc.by_topic["TAO_CAMERA_WRIST_RIGHT"]
+    assert len(imgs) == 2
+    for k, (t, img) in enumerate(imgs):
+        assert t == 33000 * k * 1000
+        assert (img.width, img.height, img.encoding, img.step, img.frame_id) == (8, 5, "rgb8", 24, "wrist_right")
+        assert np.array_equal(np.frombuffer(img.data, np.uint8).reshape(5, 8, 3), frames[k])
+    assert res["skipped"] == {"TAO_CAMERA_WRIST_RIGHT (image rgb8, 96 bytes for 8x5)": 1}
