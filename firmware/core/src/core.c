@@ -182,8 +182,6 @@ static uint32_t gains_cycle(tao_core_t *core, const tao_core_gains_t *offer, tao
     core->p.gate.blend_time = g->blend_time;
     tao_gains_apply(g, &core->adm, &core->gate);
   }
-  out->tel.gains_seq = core->gains.last_seq;
-  out->tel.gains_ramp_s = core->gains.s;
   return faults;
 }
 
@@ -468,7 +466,14 @@ int tao_core_step(tao_core_t *core, const tao_core_input_t *in, tao_core_output_
   input_verdict_t v;
   uint32_t faults = check_inputs(core, in, &v);
   /* An online gain change, and the ramp of one (before INIT's exit: a change is never dropped unanswered) */
-  if (v.time_ok) faults |= gains_cycle(core, in->gains, out);
+  if (v.time_ok) {
+    faults |= gains_cycle(core, in->gains, out);
+  } else if (in->gains) { /* answered all the same: the sender waits for a verdict */
+    out->tel.gains_result = TAO_GAINS_REJECT_TIME;
+    faults |= TAO_FAULT_GAINS_REJECTED;
+  }
+  out->tel.gains_seq = core->gains.last_seq;
+  out->tel.gains_ramp_s = core->gains.s;
   measured_poses_t T;
   const int kin = v.q_ok ? measure_poses(core, in->joints.q, &out->tel.T_tool, &T) : TAO_KIN_EINVAL;
 

@@ -621,6 +621,29 @@ TEST(CoreCycle, GainChangesAreCheckedWithTheConfigsBoundsAndRefusedWhole) {
   }
 }
 
+// A change offered on a cycle whose time does not advance is answered (refused, counted), not looked at: nothing
+// of it in force and its seq not used up, so the same change is taken on the next good cycle.
+TEST(CoreCycle, AGainChangeOnACycleWithABadTimeIsRefusedUnread) {
+  Harness h(DefaultParams(TAO_ARM_RIGHT));
+  h.Boot();
+  const tao_core_params_t p0 = h.core.p;
+  const tao_core_gains_t g = GainsZ(h.p, 5, 1.0, 300.0, 200.0, 0.2);
+  const int64_t t_last = h.core.last_t_us;
+  h.Step(nullptr, 0, [&](tao_core_input_t *in) {
+    in->gains = &g;
+    in->t_us = t_last;  // time stands still
+  });
+  EXPECT_EQ(h.out.tel.gains_result, TAO_GAINS_REJECT_TIME);
+  EXPECT_TRUE(h.out.faults & TAO_FAULT_TIME);
+  EXPECT_TRUE(h.out.faults & TAO_FAULT_GAINS_REJECTED);
+  EXPECT_EQ(h.out.fault_count[15], 1u);
+  EXPECT_EQ(std::memcmp(&h.core.p, &p0, sizeof p0), 0) << "nothing of it in force";
+  EXPECT_EQ(h.out.tel.gains_seq, -1);
+  h.Step(nullptr, 0, [&](tao_core_input_t *in) { in->gains = &g; });
+  EXPECT_EQ(h.out.tel.gains_result, TAO_GAINS_ACCEPTED) << "seq 5 was not used up";
+  EXPECT_EQ(h.out.tel.gains_seq, 5);
+}
+
 TEST(CoreCycle, TheSameGainChangeAtTheSameCycleGivesTheSameOutputs) {
   const std::vector<tao_core_output_t> a = PressAndChangeGains(0.3, 0.01, 10.0), b = PressAndChangeGains(0.3, 0.01, 10.0);
   ASSERT_EQ(a.size(), b.size());

@@ -72,7 +72,10 @@ void fw_post_gains_event(fw_t *fw, int a, const io_gains_t *g, int64_t cycle, in
              (long long)g->seq, g->ramp_s, g->source);
   } else {
     /* The core left its state as it was for a refused change: the same check words the same reason. */
-    tao_core_gains_check(&fw->core[a], &fw->gains_in[a], why, sizeof why);
+    if (out->tel.gains_result == TAO_GAINS_REJECT_TIME)
+      snprintf(why, sizeof why, "the cycle's time did not advance (TIME fault): not looked at");
+    else
+      tao_core_gains_check(&fw->core[a], &fw->gains_in[a], why, sizeof why);
     snprintf(text, sizeof text, "%s arm gains seq %lld refused: %s", io_arm_name[arm], (long long)g->seq, why);
   }
   fw_post_event(fw, t_us, cycle, arm, TAO_EVENT_T_KIND_GAINS, out->mode, out->mode,

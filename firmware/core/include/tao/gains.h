@@ -51,6 +51,7 @@ typedef enum {
   TAO_GAINS_REJECT_BOUNDS = 1, /* a value outside the config's bounds or not finite */
   TAO_GAINS_REJECT_RAMP = 2,   /* ramp_time not finite or outside [dt, TAO_GAINS_RAMP_MAX_S] */
   TAO_GAINS_REJECT_ORDER = 3,  /* seq not above the last accepted one */
+  TAO_GAINS_REJECT_TIME = 4,   /* offered on a cycle whose time did not advance (TIME fault): not looked at */
 } tao_gains_result_t;
 
 typedef struct {
