@@ -13,7 +13,7 @@ import hashlib
 import lcm
 import numpy as np
 
-from tao import event_t, io_stats_t, rec_chunk_t, rec_input_t, rec_output_t, state_t, telemetry_batch_t
+from tao import event_t, io_stats_t, rec_chunk_t, rec_gains_t, rec_input_t, rec_output_t, state_t, telemetry_batch_t
 
 ARMS = {0: "RIGHT", 1: "LEFT"}
 MODES = {0: "INIT", 1: "HOLD", 2: "RUN", 3: "FAULT"}
@@ -24,6 +24,7 @@ class Telemetry:
     cycle: np.ndarray       # (N,)
     t: np.ndarray           # (N,) firmware time [s]
     q: np.ndarray           # (N, 7) measured [rad]
+    qd: np.ndarray          # (N, 7) measured [rad/s]
     q_pos: np.ndarray       # (N, 7) nominal reference [rad]
     q_cmd: np.ndarray       # (N, 7) command [rad]
     wrench_ext: np.ndarray  # (N, 6) compensated, controller frame [N, Nm]
@@ -66,7 +67,7 @@ def read(path: str) -> FirmwareLog:
     for arm, msgs in tel.items():
         out[arm] = Telemetry(
             cycle=np.array([m.cycle for m in msgs]), t=np.array([m.utime for m in msgs]) * 1e-6,
-            q=np.array([m.q for m in msgs]), q_pos=np.array([m.q_pos for m in msgs]),
+            q=np.array([m.q for m in msgs]), qd=np.array([m.qd for m in msgs]), q_pos=np.array([m.q_pos for m in msgs]),
             q_cmd=np.array([m.q_cmd for m in msgs]), wrench_ext=np.array([m.wrench_ext for m in msgs]),
             wrench_d=np.array([m.wrench_d for m in msgs]), wrench_raw=np.array([m.wrench_raw for m in msgs]),
             gate=np.array([m.gate for m in msgs]), mode=np.array([m.mode for m in msgs]),
@@ -106,13 +107,15 @@ def _field_difference(ma, mb, prefix=""):
     return None
 
 
-def first_difference(path_a: str, path_b: str, channels=("TAO_REC_INPUT", "TAO_REC_CHUNK", "TAO_REC_OUTPUT",
-                                                          "TAO_TELEMETRY_RIGHT", "TAO_TELEMETRY_LEFT")):
+def first_difference(path_a: str, path_b: str, channels=("TAO_REC_INPUT", "TAO_REC_CHUNK", "TAO_REC_GAINS",
+                                                          "TAO_REC_OUTPUT", "TAO_TELEMETRY_RIGHT",
+                                                          "TAO_TELEMETRY_LEFT")):
     """None when both logs carry the same messages on `channels`; else (index, channel, field, a, b)."""
     def entries(p):
         return [(e.channel, e.data) for e in lcm.EventLog(p, "r") if e.channel in channels]
     ea, eb = entries(path_a), entries(path_b)
-    decoders = {"TAO_REC_INPUT": rec_input_t, "TAO_REC_CHUNK": rec_chunk_t, "TAO_REC_OUTPUT": rec_output_t,
+    decoders = {"TAO_REC_INPUT": rec_input_t, "TAO_REC_CHUNK": rec_chunk_t, "TAO_REC_GAINS": rec_gains_t,
+                "TAO_REC_OUTPUT": rec_output_t,
                 "TAO_TELEMETRY_RIGHT": telemetry_batch_t, "TAO_TELEMETRY_LEFT": telemetry_batch_t}
     for i, (a, b) in enumerate(zip(ea, eb)):
         if a == b:

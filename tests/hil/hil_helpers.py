@@ -12,7 +12,8 @@ ROOT = str(env.ROOT)
 FIRMWARE = os.path.join(build_dir(), "firmware", "tao_firmware")
 SIM = os.path.join(build_dir(), "sim_ode", "tao_sim")
 CONFIG = os.path.join(ROOT, "config", "default.toml")
-HIL_RUN = os.path.join(ROOT, "tools", "hil_run.py")
+TOOLS = os.path.join(ROOT, "tools")
+HIL_RUN = os.path.join(TOOLS, "hil_run.py")
 
 
 def config():

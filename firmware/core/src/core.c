@@ -104,6 +104,27 @@ int tao_core_params_check(const tao_core_params_t *p, char *msg, size_t msg_len)
   return c.bad ? -1 : 0;
 }
 
+int tao_core_gains_check(const tao_core_t *core, const tao_core_gains_t *g, char *msg, size_t msg_len) {
+  if (msg && msg_len) msg[0] = '\0';
+  if (g->seq <= core->gains.last_seq) {
+    if (msg && msg_len)
+      snprintf(msg, msg_len, "seq %lld not above the last accepted %lld", (long long)g->seq,
+               (long long)core->gains.last_seq);
+    return TAO_GAINS_REJECT_ORDER;
+  }
+  check_t c = {msg, msg_len, 0};
+  check(&c, "ramp_time", -1, g->ramp_time, core->p.dt, TAO_GAINS_RAMP_MAX_S, 0, 0);
+  if (c.bad) return TAO_GAINS_REJECT_RAMP;
+  /* The parameters with the new values in place, through the config loader's own check: one set of bounds. */
+  tao_core_params_t cand = core->p;
+  memcpy(cand.admittance.M, g->set.M, sizeof(cand.admittance.M));
+  memcpy(cand.admittance.D, g->set.D, sizeof(cand.admittance.D));
+  memcpy(cand.admittance.K, g->set.K, sizeof(cand.admittance.K));
+  cand.gate.eta = g->set.eta;
+  cand.gate.blend_time = g->set.blend_time;
+  return tao_core_params_check(&cand, msg, msg_len) == 0 ? TAO_GAINS_ACCEPTED : TAO_GAINS_REJECT_BOUNDS;
+}
+
 int tao_core_init(tao_core_t *core, const tao_core_params_t *p, char *msg, size_t msg_len) {
   if (tao_core_params_check(p, msg, msg_len) != 0) return -1;
   memset(core, 0, sizeof(*core));
@@ -116,6 +137,9 @@ int tao_core_init(tao_core_t *core, const tao_core_params_t *p, char *msg, size_
     return -1;
   }
   tao_refproc_set_limits(&core->ref, p->safety.qd_max, p->safety.qdd_max);
+  tao_gain_set_t now;
+  tao_gains_of(&p->admittance, &p->gate, &now);
+  tao_gains_init(&core->gains, &now);
   core->modes.mode = TAO_MODE_INIT;
   return 0;
 }
@@ -136,6 +160,29 @@ static double norm3(const double *v) { return sqrt(v[0] * v[0] + v[1] * v[1] + v
 /* |f| or |tau| of a wrench [N, Nm] above the safety limits. */
 static int wrench_over_limit(const tao_safety_params_t *sp, const double w[6]) {
   return norm3(w) > sp->force_max || norm3(w + 3) > sp->torque_max;
+}
+
+/* An online gain change offered this cycle (validated whole, then ramped in: gains.h), and one cycle of a running
+ * ramp, which advances in every mode. Returns the fault bits raised. */
+static uint32_t gains_cycle(tao_core_t *core, const tao_core_gains_t *offer, tao_core_output_t *out) {
+  uint32_t faults = 0;
+  if (offer) {
+    out->tel.gains_result = tao_core_gains_check(core, offer, NULL, 0);
+    if (out->tel.gains_result == TAO_GAINS_ACCEPTED)
+      tao_gains_start(&core->gains, &offer->set, offer->ramp_time, core->p.dt, offer->seq);
+    else
+      faults |= TAO_FAULT_GAINS_REJECTED;
+  }
+  if (tao_gains_advance(&core->gains)) {
+    const tao_gain_set_t *g = &core->gains.now;
+    memcpy(core->p.admittance.M, g->M, sizeof(g->M));
+    memcpy(core->p.admittance.D, g->D, sizeof(g->D));
+    memcpy(core->p.admittance.K, g->K, sizeof(g->K));
+    core->p.gate.eta = g->eta;
+    core->p.gate.blend_time = g->blend_time;
+    tao_gains_apply(g, &core->adm, &core->gate);
+  }
+  return faults;
 }
 
 static void count_faults(tao_core_t *core, uint32_t faults) {
@@ -413,10 +460,20 @@ int tao_core_step(tao_core_t *core, const tao_core_input_t *in, tao_core_output_
   out->cycle = in->cycle;
   out->t_us = in->t_us;
   out->tel.chunk_result = -1;
+  out->tel.gains_result = -1;
 
   /* Step 1: the inputs at the door; the measured poses (step 2's, and the observation's tool pose) */
   input_verdict_t v;
   uint32_t faults = check_inputs(core, in, &v);
+  /* An online gain change, and the ramp of one (before INIT's exit: a change is never dropped unanswered) */
+  if (v.time_ok) {
+    faults |= gains_cycle(core, in->gains, out);
+  } else if (in->gains) { /* answered all the same: the sender waits for a verdict */
+    out->tel.gains_result = TAO_GAINS_REJECT_TIME;
+    faults |= TAO_FAULT_GAINS_REJECTED;
+  }
+  out->tel.gains_seq = core->gains.last_seq;
+  out->tel.gains_ramp_s = core->gains.s;
   measured_poses_t T;
   const int kin = v.q_ok ? measure_poses(core, in->joints.q, &out->tel.T_tool, &T) : TAO_KIN_EINVAL;
 

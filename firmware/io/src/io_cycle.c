@@ -12,7 +12,19 @@ uint8_t fw_can_mode(int32_t core_mode) {
   }
 }
 
-void fw_input_from_rec(const io_rec_input_t *r, int64_t t_us, const tao_core_chunk_t *chunk, tao_core_input_t *in) {
+void fw_gains_to_core(const io_gains_t *g, tao_core_gains_t *out) {
+  memset(out, 0, sizeof *out);
+  out->seq = g->seq;
+  memcpy(out->set.M, g->M, sizeof out->set.M);
+  memcpy(out->set.D, g->D, sizeof out->set.D);
+  memcpy(out->set.K, g->K, sizeof out->set.K);
+  out->set.eta = g->eta;
+  out->set.blend_time = g->blend_time;
+  out->ramp_time = g->ramp_s;
+}
+
+void fw_input_from_rec(const io_rec_input_t *r, int64_t t_us, const tao_core_chunk_t *chunk,
+                       const tao_core_gains_t *gains, tao_core_input_t *in) {
   memset(in, 0, sizeof *in);
   in->cycle = r->cycle;
   in->t_us = t_us;
@@ -24,6 +36,7 @@ void fw_input_from_rec(const io_rec_input_t *r, int64_t t_us, const tao_core_chu
   in->feedback_fresh = r->feedback_fresh;
   in->commands = (uint32_t)r->commands;
   in->chunk = chunk;
+  in->gains = gains;
 }
 
 /* The bus's newest feedback as the record keeps it: what enters the core this cycle. */
@@ -80,8 +93,16 @@ void fw_cycle(fw_t *fw, int64_t cycle, int64_t t_us, const int fresh[IO_NARMS], 
       fw->rezero_done[a] = 1;
     }
     const io_chunk_t *delivered = due_chunk(fw, a, cycle, t_us);
+    io_gains_t gains; /* a gain change goes to the core on the first cycle after it arrived */
+    const io_gains_t *queued = io_lcm_gains_peek(fw->lcm, a);
+    const int have_gains = queued != NULL;
+    if (have_gains) {
+      gains = *queued;
+      io_lcm_gains_pop(fw->lcm, a);
+      fw_gains_to_core(&gains, &fw->gains_in[a]);
+    }
     tao_core_input_t in;
-    fw_input_from_rec(&rin, t_us, delivered ? &delivered->chunk : NULL, &in);
+    fw_input_from_rec(&rin, t_us, delivered ? &delivered->chunk : NULL, have_gains ? &fw->gains_in[a] : NULL, &in);
     int64_t t0 = io_now_ns();
     tao_core_step(&fw->core[a], &in, &fw->out[a]);
     int32_t step_ns = fw->opt.lockstep ? 0 : (int32_t)(io_now_ns() - t0); /* lockstep logs stay deterministic */
@@ -91,7 +112,8 @@ void fw_cycle(fw_t *fw, int64_t cycle, int64_t t_us, const int fresh[IO_NARMS], 
      * independent and the command carries the cycle of the newest SYNC seen (the state it was computed from). */
     uint32_t cmd_cycle = fw->opt.lockstep ? (uint32_t)cycle : fw->bus[a].sync.cycle;
     io_bus_send_cmd(&fw->bus[a], cmd_cycle, fw_can_mode(out->mode), q_send);
-    fw_post_cycle(fw, a, &rin, out, t_us, step_ns, late_ns, delivered);
+    fw_post_cycle(fw, a, &rin, out, t_us, step_ns, late_ns, delivered, have_gains ? &gains : NULL);
+    if (have_gains) fw_post_gains_event(fw, a, &gains, cycle, t_us);
     fw_post_mode_events(fw, a, cycle, t_us);
     if (fresh[a]) fw->have_feedback[a] = 1;
     /* No observation before the robot has been heard from: q would be zeros, and a policy planning from it

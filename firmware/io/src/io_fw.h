@@ -19,9 +19,11 @@ void fw_post_event(fw_t *fw, int64_t utime, int64_t cycle, int arm, int kind, in
                    const char *text);
 /* The events of arm a's output: faults latched or cleared, mode changes. */
 void fw_post_mode_events(fw_t *fw, int a, int64_t cycle, int64_t t_us);
-/* The record of arm a's cycle (input, delivered chunk, output) and its telemetry sample. */
+/* The core's verdict on a gain change it was offered this cycle, on TAO_EVENT (a refusal with the reason). */
+void fw_post_gains_event(fw_t *fw, int a, const io_gains_t *g, int64_t cycle, int64_t t_us);
+/* The record of arm a's cycle (input, delivered chunk, gain change, output) and its telemetry sample. */
 void fw_post_cycle(fw_t *fw, int a, const io_rec_input_t *rin, const tao_core_output_t *out, int64_t t_us,
-                   int32_t step_ns, int32_t late_ns, const io_chunk_t *delivered);
+                   int32_t step_ns, int32_t late_ns, const io_chunk_t *delivered, const io_gains_t *gains);
 /* The 30 Hz observation of arm a; `request` asks the policy for a chunk (kept for re-sending). Returns request. */
 int fw_post_state(fw_t *fw, int a, const io_rec_input_t *rin, const tao_core_output_t *out, int64_t t_us,
                   int request);

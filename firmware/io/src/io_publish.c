@@ -63,8 +63,27 @@ void fw_post_mode_events(fw_t *fw, int a, int64_t cycle, int64_t t_us) {
   }
 }
 
+void fw_post_gains_event(fw_t *fw, int a, const io_gains_t *g, int64_t cycle, int64_t t_us) {
+  const tao_core_output_t *out = &fw->out[a];
+  const int arm = fw->opt.arms[a];
+  char text[IO_TEXT_MAX], why[IO_TEXT_MAX - 48];
+  if (out->tel.gains_result == TAO_GAINS_ACCEPTED) {
+    snprintf(text, sizeof text, "%s arm gains seq %lld accepted: ramp %.3g s (%.40s)", io_arm_name[arm],
+             (long long)g->seq, g->ramp_s, g->source);
+  } else {
+    /* The core left its state as it was for a refused change: the same check words the same reason. */
+    if (out->tel.gains_result == TAO_GAINS_REJECT_TIME)
+      snprintf(why, sizeof why, "the cycle's time did not advance (TIME fault): not looked at");
+    else
+      tao_core_gains_check(&fw->core[a], &fw->gains_in[a], why, sizeof why);
+    snprintf(text, sizeof text, "%s arm gains seq %lld refused: %s", io_arm_name[arm], (long long)g->seq, why);
+  }
+  fw_post_event(fw, t_us, cycle, arm, TAO_EVENT_T_KIND_GAINS, out->mode, out->mode,
+                out->faults & TAO_FAULT_GAINS_REJECTED, text);
+}
+
 void fw_post_cycle(fw_t *fw, int a, const io_rec_input_t *rin, const tao_core_output_t *out, int64_t t_us,
-                   int32_t step_ns, int32_t late_ns, const io_chunk_t *delivered) {
+                   int32_t step_ns, int32_t late_ns, const io_chunk_t *delivered, const io_gains_t *gains) {
   io_lcm_t *io = fw->lcm;
   if (!io) return;
   if (fw->opt.log_path) {
@@ -72,6 +91,12 @@ void fw_post_cycle(fw_t *fw, int a, const io_rec_input_t *rin, const tao_core_ou
     o->u.rec_input = *rin;
     io_lcm_post(io, o);
     if (delivered) io_lcm_post_chunk_record(io, t_us, rin->cycle, delivered);
+    if (gains) {
+      o = begin_msg(fw, IO_OUT_REC_GAINS, t_us);
+      o->u.rec_gains.cycle = rin->cycle;
+      o->u.rec_gains.gains = *gains;
+      io_lcm_post(io, o);
+    }
     o = begin_msg(fw, IO_OUT_REC_OUTPUT, t_us);
     io_rec_output_t *ro = &o->u.rec_output;
     ro->head = arm_head(fw, a, out->cycle, out);

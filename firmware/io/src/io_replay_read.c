@@ -6,8 +6,10 @@
 #include <string.h>
 
 #include "tao/io_chunk_lcm.h"
+#include "tao/io_gains_lcm.h"
 #include "tao/io_replay.h"
 #include "tao_rec_chunk_t.h"
+#include "tao_rec_gains_t.h"
 #include "tao_rec_input_t.h"
 #include "tao_rec_meta_t.h"
 #include "tao_rec_output_t.h"
@@ -60,6 +62,7 @@ typedef struct {
   int64_t *utime;
   io_rec_input_t *in;
   io_rec_chunk_t *chunk;
+  io_rec_gains_t *gains;
   io_rec_output_t *out;
 } rec_dst_t;
 
@@ -98,6 +101,16 @@ static io_rec_kind_t read_chunk(const lcm_eventlog_event_t *ev, const rec_dst_t 
   return IO_REC_CHUNK;
 }
 
+static io_rec_kind_t read_gains(const lcm_eventlog_event_t *ev, const rec_dst_t *d) {
+  tao_rec_gains_t m;
+  if (tao_rec_gains_t_decode(ev->data, 0, ev->datalen, &m) < 0) return IO_REC_ERROR;
+  *d->utime = m.utime;
+  d->gains->cycle = m.cycle;
+  io_gains_fill(&m.gains, &d->gains->gains);
+  tao_rec_gains_t_decode_cleanup(&m);
+  return IO_REC_GAINS;
+}
+
 static io_rec_kind_t read_output(const lcm_eventlog_event_t *ev, const rec_dst_t *d) {
   tao_rec_output_t m;
   if (tao_rec_output_t_decode(ev->data, 0, ev->datalen, &m) < 0) return IO_REC_ERROR;
@@ -118,11 +131,12 @@ static io_rec_kind_t read_output(const lcm_eventlog_event_t *ev, const rec_dst_t
 static const struct {
   const char *channel;
   io_rec_kind_t (*read)(const lcm_eventlog_event_t *ev, const rec_dst_t *d);
-} kRecordChannels[] = {{"TAO_REC_INPUT", read_input}, {"TAO_REC_CHUNK", read_chunk}, {"TAO_REC_OUTPUT", read_output}};
+} kRecordChannels[] = {{"TAO_REC_INPUT", read_input}, {"TAO_REC_CHUNK", read_chunk}, {"TAO_REC_GAINS", read_gains},
+                       {"TAO_REC_OUTPUT", read_output}};
 
 io_rec_kind_t io_replay_next(io_replay_reader_t *r, int64_t *utime, io_rec_input_t *in, io_rec_chunk_t *chunk,
-                             io_rec_output_t *out) {
-  const rec_dst_t dst = {utime, in, chunk, out};
+                             io_rec_gains_t *gains, io_rec_output_t *out) {
+  const rec_dst_t dst = {utime, in, chunk, gains, out};
   for (;;) {
     lcm_eventlog_event_t *ev = lcm_eventlog_read_next_event(r->log);
     if (!ev) return IO_REC_END;

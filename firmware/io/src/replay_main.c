@@ -3,8 +3,8 @@
  *   tao_replay LOG [--quiet]
  *
  * The log's meta record carries the configuration text the firmware ran with; every TAO_REC_INPUT (the sensor
- * input of one arm at one cycle) and TAO_REC_CHUNK (a chunk and the cycle that consumed it) is turned into the
- * core's input by fw_input_from_rec() — the same function the live firmware uses — and the core's output is
+ * input of one arm at one cycle), TAO_REC_CHUNK (a chunk and the cycle that consumed it) and TAO_REC_GAINS (an
+ * online gain change and its cycle) is turned into the core's input by fw_input_from_rec() — the same function the live firmware uses — and the core's output is
  * compared byte for byte with the recorded TAO_REC_OUTPUT. Exit 0: bit-exact; 3: divergence (the first one is
  * printed as cycle, arm, field, recorded and replayed values); 1: unusable log or config. */
 #define _GNU_SOURCE
@@ -35,14 +35,18 @@ static int write_temp_config(const char *text, char *path, size_t n) {
  * sizes this binary reads; every other size is refused. */
 #define TAO_OUTPUT_SIZE_E8AA67C (offsetof(tao_core_output_t, tel) + offsetof(tao_core_telemetry_t, T_tool))
 _Static_assert(TAO_OUTPUT_SIZE_E8AA67C == 640, "tao_core_output_t changed before tel.T_tool: old records cannot be read");
+#define TAO_OUTPUT_SIZE_95BEC4E (offsetof(tao_core_output_t, tel) + offsetof(tao_core_telemetry_t, gains_result))
 static const size_t kOutputSizes[] = {
     TAO_OUTPUT_SIZE_E8AA67C,   /* up to e8aa67c: before tel.T_tool */
+    TAO_OUTPUT_SIZE_95BEC4E,   /* up to 95bec4e: before the online gain changes' tel.gains_* */
     sizeof(tao_core_output_t), /* today */
 };
+/* The input grew the same way: `gains` was appended after `chunk`; an older record carries no gain changes. */
+static const size_t kInputSizes[] = {offsetof(tao_core_input_t, gains), sizeof(tao_core_input_t)};
 
-static int output_layout_known(int32_t size) {
-  for (size_t i = 0; i < sizeof kOutputSizes / sizeof kOutputSizes[0]; ++i)
-    if (size >= 0 && (size_t)size == kOutputSizes[i]) return 1;
+static int layout_known(int32_t size, const size_t *sizes, size_t n) {
+  for (size_t i = 0; i < n; ++i)
+    if (size >= 0 && (size_t)size == sizes[i]) return 1;
   return 0;
 }
 
@@ -61,7 +65,8 @@ int main(int argc, char **argv) {
     fprintf(stderr, "tao_replay: %s\n", err);
     return 1;
   }
-  if (!output_layout_known(meta.output_size) || meta.input_size != (int32_t)sizeof(tao_core_input_t)) {
+  if (!layout_known(meta.output_size, kOutputSizes, sizeof kOutputSizes / sizeof kOutputSizes[0]) ||
+      !layout_known(meta.input_size, kInputSizes, sizeof kInputSizes / sizeof kInputSizes[0])) {
     fprintf(stderr, "tao_replay: the log was recorded by a core with other struct sizes (in %d out %d, here %zu %zu): "
             "replay with the binary of the recording (%s)\n", meta.input_size, meta.output_size,
             sizeof(tao_core_input_t), sizeof(tao_core_output_t), meta.firmware_version);
@@ -91,16 +96,18 @@ int main(int argc, char **argv) {
 
   static io_rec_input_t in[IO_NARMS];
   static io_rec_chunk_t ch;
+  static io_rec_gains_t rg;
+  static tao_core_gains_t gains[IO_NARMS]; /* the gain change each arm's next output consumed */
   static io_rec_output_t rec;
   static io_chunk_t chunk[IO_NARMS]; /* the chunk each arm's next output consumed */
   static tao_core_output_t out;
-  int have_in[IO_NARMS] = {0, 0}, have_chunk[IO_NARMS] = {0, 0};
+  int have_in[IO_NARMS] = {0, 0}, have_chunk[IO_NARMS] = {0, 0}, have_gains[IO_NARMS] = {0, 0};
   int64_t t_in[IO_NARMS] = {0, 0};
-  int64_t utime = 0, outputs = 0, chunks = 0;
+  int64_t utime = 0, outputs = 0, chunks = 0, gain_changes = 0;
   int rc = 0;
   for (;;) {
     io_rec_input_t tmp_in;
-    io_rec_kind_t k = io_replay_next(rd, &utime, &tmp_in, &ch, &rec);
+    io_rec_kind_t k = io_replay_next(rd, &utime, &tmp_in, &ch, &rg, &rec);
     if (k == IO_REC_END) break;
     if (k == IO_REC_ERROR) {
       fprintf(stderr, "tao_replay: undecodable record entry after %" PRId64 " outputs\n", outputs);
@@ -113,13 +120,19 @@ int main(int argc, char **argv) {
       in[a] = tmp_in;
       t_in[a] = utime;
       have_in[a] = 1;
-      have_chunk[a] = 0;
+      have_chunk[a] = have_gains[a] = 0;
     } else if (k == IO_REC_CHUNK) {
       int a = ch.chunk.arm >= 0 && ch.chunk.arm < IO_NARMS ? arm_index[ch.chunk.arm] : -1;
       if (a < 0) continue;
       chunk[a] = ch.chunk;
       have_chunk[a] = 1;
       chunks++;
+    } else if (k == IO_REC_GAINS) {
+      int a = rg.gains.arm >= 0 && rg.gains.arm < IO_NARMS ? arm_index[rg.gains.arm] : -1;
+      if (a < 0) continue;
+      fw_gains_to_core(&rg.gains, &gains[a]);
+      have_gains[a] = 1;
+      gain_changes++;
     } else if (k == IO_REC_OUTPUT) {
       int a = rec.head.arm >= 0 && rec.head.arm < IO_NARMS ? arm_index[rec.head.arm] : -1;
       if (a < 0 || !have_in[a] || in[a].cycle != rec.head.cycle) {
@@ -128,9 +141,10 @@ int main(int argc, char **argv) {
         break;
       }
       tao_core_input_t ci;
-      fw_input_from_rec(&in[a], t_in[a], have_chunk[a] ? &chunk[a].chunk : NULL, &ci);
+      fw_input_from_rec(&in[a], t_in[a], have_chunk[a] ? &chunk[a].chunk : NULL, have_gains[a] ? &gains[a] : NULL,
+                        &ci);
       tao_core_step(&core[a], &ci, &out);
-      have_in[a] = have_chunk[a] = 0;
+      have_in[a] = have_chunk[a] = have_gains[a] = 0;
       outputs++;
       const size_t n = (size_t)meta.output_size;
       if (rec.raw_size != meta.output_size || memcmp(rec.raw, &out, n) != 0) {
@@ -144,8 +158,9 @@ int main(int argc, char **argv) {
     }
   }
   if (rc == 0) {
-    printf("bit-exact: %" PRId64 " outputs (%d arm(s)), %" PRId64 " chunks replayed from %s (%s run, firmware %s)",
-           outputs, meta.narms, chunks, argv[1], meta.rt_mode ? "real-time" : "lockstep", meta.firmware_version);
+    printf("bit-exact: %" PRId64 " outputs (%d arm(s)), %" PRId64 " chunks, %" PRId64 " gain changes replayed from %s "
+           "(%s run, firmware %s)", outputs, meta.narms, chunks, gain_changes, argv[1],
+           meta.rt_mode ? "real-time" : "lockstep", meta.firmware_version);
     if ((size_t)meta.output_size < sizeof out)
       printf("; the output compared over the %d bytes recorded, of %zu", meta.output_size, sizeof out);
     printf("\n");

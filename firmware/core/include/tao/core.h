@@ -23,6 +23,7 @@
 
 #include "tao/admittance.h"
 #include "tao/ftcomp.h"
+#include "tao/gains.h"
 #include "tao/gate.h"
 #include "tao/kin.h"
 #include "tao/refproc.h"
@@ -74,6 +75,8 @@ typedef struct {
   int32_t feedback_fresh;         /* 1 if new, E2E-valid joint and wrench frames arrived for this cycle */
   uint32_t commands;              /* TAO_CMD_* bits */
   const tao_core_chunk_t *chunk;  /* a chunk that arrived since the last cycle, or NULL; read during the call only */
+  const tao_core_gains_t *gains;  /* an online gain change that arrived since the last cycle, or NULL (gains.h);
+                                   * read during the call only */
 } tao_core_input_t;
 
 /* Per-cycle telemetry (not needed to drive the arm; for tuning, plots and logs). */
@@ -97,6 +100,9 @@ typedef struct {
   /* Appended last (the record compares older logs over their shorter layout: keep new fields at the end). */
   tao_pose_t T_tool;              /* tool centre point at the measured q, base frame (R row-major [-], p [m]): the
                                    * tool pose of the 30 Hz observation; zeros when q is not finite */
+  int32_t gains_result;           /* tao_gains_result_t of a gain change offered this cycle, -1 if none */
+  int64_t gains_seq;              /* seq of the last accepted gain change (-1 before the first) */
+  double gains_ramp_s;            /* its ramp phase [0, 1] (1 = the gains in force are its values) */
 } tao_core_telemetry_t;
 
 /* The output of one cycle. */
@@ -125,6 +131,7 @@ typedef struct {
   tao_admittance_state_t adm;
   tao_gate_state_t gate;
   tao_refproc_state_t ref;
+  tao_gains_state_t gains;        /* online gain changes: p.admittance M, D, K and p.gate eta, blend_time follow it */
   /* States */
   tao_safety_mode_t modes;        /* the mode machine (safety.h) */
   int32_t have_cycle;             /* 0 before the first step */
@@ -148,6 +155,11 @@ int tao_core_params_check(const tao_core_params_t *p, char *msg, size_t msg_len)
 
 /* Initialise `core` (validates params first). 0 on success, -1 on invalid params (msg as above). */
 int tao_core_init(tao_core_t *core, const tao_core_params_t *p, char *msg, size_t msg_len);
+
+/* Would `g` be accepted as the next gain change? tao_gains_result_t; on a refusal msg (if given) names why, with
+ * the config loader's words for a value out of range ("admittance.D[2] = -5: allowed (0, 1e+06]"). The step
+ * calls it (msg NULL) for in->gains; the I/O layer calls it again to word the event of a refusal. */
+int tao_core_gains_check(const tao_core_t *core, const tao_core_gains_t *g, char *msg, size_t msg_len);
 
 /* One control cycle. Never fails: bad input is a fault code in `out`. Returns out->mode. */
 int tao_core_step(tao_core_t *core, const tao_core_input_t *in, tao_core_output_t *out);

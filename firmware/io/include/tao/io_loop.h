@@ -67,6 +67,7 @@ typedef struct {
   io_late_hist_t late;              /* real time: wake-up lateness since start */
   io_rt_clock_t clock;
   fw_pending_chunk_t pend[IO_NARMS];
+  tao_core_gains_t gains_in[IO_NARMS]; /* the core's gain change, filled from the io_gains_t on delivery */
   int32_t last_mode[IO_NARMS];
   uint32_t last_latched[IO_NARMS];
   int rezero_done[IO_NARMS];
@@ -90,8 +91,11 @@ int fw_run(fw_t *fw, volatile int *stop);
 /* Safe hold on every bus (HOLD at the last command), final events, flush the log, close everything. */
 void fw_shutdown(fw_t *fw, const char *why);
 
-/* The single place where the recorded input becomes the core's input (live and replay). */
-void fw_input_from_rec(const io_rec_input_t *r, int64_t t_us, const tao_core_chunk_t *chunk, tao_core_input_t *in);
+/* The single place where the recorded input becomes the core's input (live and replay); chunk, gains: NULL if none. */
+void fw_input_from_rec(const io_rec_input_t *r, int64_t t_us, const tao_core_chunk_t *chunk,
+                       const tao_core_gains_t *gains, tao_core_input_t *in);
+/* io_gains_t (LCM side) -> the core's gain change. */
+void fw_gains_to_core(const io_gains_t *g, tao_core_gains_t *out);
 /* Core mode -> CMD_MODE on the bus. */
 uint8_t fw_can_mode(int32_t core_mode);
 
