@@ -15,6 +15,10 @@ expert; the firmware itself uses tao_kin):
     retreat: q_anchor --> q_above --> q0                                  (gate off)
 Everything is a function of time since the first state: same first state -> same chunks, bit for bit.
 
+With ``--seed N`` the script varies like a person repeating the press (:meth:`Script.varied`): force levels
+within +-10 %, phase durations within +-20 %, the same seed giving the same script (recorded demonstrations,
+``taohil.demos``); without it, the fixed script above (``make run``, the HIL tests).
+
 Sign convention (firmware/core ftcomp.h): a wrench is the one the ENVIRONMENT applies on the tool, in the base
 frame (z up). Pressing down on a table with 10 N is F_z = +10 N, so F_d = (0, 0, +10, 0, 0, 0).
 """
@@ -52,6 +56,15 @@ class Script:
     t_hold2: float = 1.5
     t_back1: float = 1.5            # q_anchor -> q_above
     t_back2: float = 1.5            # q_above -> q0
+
+    # Relative ranges of the seeded variation: (fields, half-width) -> value * U(1 - w, 1 + w).
+    VARIATION = ((("f1", "f2"), 0.10), (("t_free", "t_descend", "t_hold1", "t_hold2", "t_back1", "t_back2"), 0.20))
+
+    def varied(self, seed: int) -> "Script":
+        """This script with its force levels and phase durations drawn around their values from `seed`."""
+        rng = np.random.default_rng(seed)
+        return dataclasses.replace(self, **{f: getattr(self, f) * rng.uniform(1.0 - w, 1.0 + w)
+                                            for fields, w in self.VARIATION for f in fields})
 
     # Derived phase boundaries (seconds since the first state).
     def times(self):
@@ -145,6 +158,8 @@ def main(argv=None) -> int:
                     help="top of the compliant surface in the base frame [m] (default: 5 cm below the tool)")
     ap.add_argument("--f1", type=float, default=Script.f1, help="first press force [N]")
     ap.add_argument("--f2", type=float, default=Script.f2, help="second press force [N]")
+    ap.add_argument("--seed", type=int, default=None,
+                    help="vary forces (+-10 %%) and phase durations (+-20 %%) from this seed (default: the fixed script)")
     ap.add_argument("--realtime", action="store_true", help="own 5 Hz clock (else: answer lockstep chunk requests)")
     ap.add_argument("--duration", type=float, default=None, help="stop after this many wall seconds")
     ap.add_argument("--lcm", default=LCM_URL)
@@ -152,7 +167,8 @@ def main(argv=None) -> int:
                     help="fault injection: kill this process (SIGKILL) at this episode time [s]")
     a = ap.parse_args(argv)
     arm = chunk_t.ARM_RIGHT if a.arm == "right" else chunk_t.ARM_LEFT
-    pol = ScriptedPolicy(arm, a.tool, Script(surface_z=a.surface_z, f1=a.f1, f2=a.f2))
+    script = Script(surface_z=a.surface_z, f1=a.f1, f2=a.f2)
+    pol = ScriptedPolicy(arm, a.tool, script if a.seed is None else script.varied(a.seed))
     pol.die_at = a.die_at
     print(f"[scripted_policy] {a.arm} arm, tool {a.tool}, episode {pol.T['t_end']:.1f} s "
           f"({'real time' if a.realtime else 'lockstep requests'})", flush=True)
