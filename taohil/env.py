@@ -46,6 +46,14 @@ def ensure_netns() -> None:
     os.execv("/bin/bash", ["bash", str(ROOT / "scripts" / "netns.sh"), sys.executable] + sys.orig_argv[1:])
 
 
+def fresh_netns(argv: list[str]) -> tuple[list[str], dict]:
+    """(argv, env) that run `argv` in a network namespace of its own, also from inside one: parallel episodes
+    (taohil.pool) must never hear each other's LCM or udp CAN traffic. scripts/netns.sh nests a new namespace
+    when TAO_IN_NETNS is not set, so the child's environment drops it."""
+    env = {k: v for k, v in os.environ.items() if k != NETNS_ENV}
+    return ["bash", str(ROOT / "scripts" / "netns.sh"), *argv], env
+
+
 def lcmtypes_pth_line() -> str:
     """The one line of the venv's .pth file: at interpreter start it appends the selected build's bindings to
     sys.path, with the same rule as build_dir() (site runs .pth lines that start with ``import``)."""

@@ -5,6 +5,10 @@ tools/hil_run.py (`make run`).
     tools/hil_run.py                       the embedded default: lockstep, udp bus, scripted press episode
     tools/hil_run.py --realtime            firmware and emulator on their own 1 kHz clocks
     tools/hil_run.py --out DIR --seed 7    where to write, which emulator seed
+    tools/hil_run.py --policy-cmd "python -m host_policy.runtime.scripted --seed 7"   another chunk source
+
+Recorded demonstrations (taohil.demos) run it once per episode, each in a fresh network namespace
+(:func:`taohil.env.fresh_netns`), and convert its logs into a LeRobot episode afterwards (host_policy.data.record).
 
 It starts the processes (policy, lcm-logger, firmware, emulator, in that order: each waits for the next),
 watches them, stops all of them as soon as one fails, and writes into --out:
@@ -20,6 +24,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import shlex
 import shutil
 import signal
 import subprocess
@@ -28,7 +33,7 @@ import time
 import tomllib
 
 from . import hil_log
-from .env import LCM_URL, ROOT, build_dir, ensure_netns
+from .env import LCM_URL, ROOT, build_dir, ensure_netns, fresh_netns
 
 SCENES = os.path.join(ROOT, "tools", "hil_scenes")
 DEFAULT_SCENE = os.path.join(SCENES, "press_pad.toml")
@@ -90,12 +95,24 @@ def wait_for_line(p: "Proc", text: str, timeout_s: float) -> None:
     raise RuntimeError(f"{p.name} not ready within {timeout_s} s:\n{p.tail()}")
 
 
+def wait_for_file(p: "Proc", path: str, timeout_s: float) -> None:
+    """Wait until `p` has created `path` (lcm-logger: its log file, opened at start-up)."""
+    t_end = time.monotonic() + timeout_s
+    while not os.path.exists(path):
+        if p.poll() is not None:
+            raise RuntimeError(f"{p.name} exited {p.poll()} during start-up:\n{p.tail()}")
+        if time.monotonic() > t_end:
+            raise RuntimeError(f"{p.name} did not create {path} within {timeout_s} s")
+        time.sleep(0.02)
+
+
 def sim_argv(a, scene: str, out_dir: str) -> list[str]:
     exe = os.path.join(build_dir(), "sim_ode", "tao_sim")
     return [exe, "--scene", scene, "--seed", str(a.seed), "--can", a.can, "--mode",
             "realtime" if a.realtime else "lockstep", "--lcm", LCM_URL, "--duration", str(a.duration),
             # Lockstep: the emulator waits for each command longer than the firmware waits for a chunk.
-            "--lockstep-timeout-ms", str(a.chunk_wait_ms + 2000), "--truth-every", "10", "--quiet"]
+            "--lockstep-timeout-ms", str(a.chunk_wait_ms + 2000), "--truth-every", str(a.truth_every),
+            "--quiet"] + a.sim_arg
 
 
 def firmware_argv(a, out_dir: str) -> list[str]:
@@ -124,6 +141,8 @@ def run(a) -> dict:
     policy_argv = policy + ["--arm", "right", "--tool", a.tool]
     policy_argv += (["--surface-z", str(z)] if z is not None else []) + (["--realtime"] if a.realtime else [])
     policy_argv += ["--die-at", str(a.policy_die_at)] if a.policy_die_at is not None else []
+    if a.policy_cmd:  # another chunk source (an expert, the learned policy's node): its command line as given
+        policy_argv = [sys.executable if w == "python" else w for w in shlex.split(a.policy_cmd)]
     left_policy_argv = policy + ["--arm", "left", "--tool", a.tool_left] + (["--realtime"] if a.realtime else [])
     logger = shutil.which("lcm-logger") or os.path.join(os.path.dirname(sys.executable), "lcm-logger")
     t0 = time.monotonic()
@@ -133,8 +152,10 @@ def run(a) -> dict:
         if a.arms == "both":
             procs.append(Proc("policy-left", left_policy_argv, out, env))
             wait_for_line(procs[-1], "listening on", 20.0)
-        procs.append(Proc("lcm-logger", [logger, f"--lcm-url={LCM_URL}", "-f", "-q", os.path.join(out, "all.lcmlog")],
-                          out, env))
+        all_log = os.path.join(out, "all.lcmlog")
+        procs.append(Proc("lcm-logger", [logger, f"--lcm-url={LCM_URL}", "-f", "-q", all_log], out, env))
+        # Recordings convert this log (host_policy.data.record checks that it holds every period they need).
+        wait_for_file(procs[-1], all_log, 20.0)
         wait_for_line(procs[0], "listening on", 20.0)  # the firmware's first state asks the policy for a chunk
         procs.append(Proc("firmware", firmware_argv(a, out), out, env))
         time.sleep(0.3)  # lockstep: the firmware must be listening before the emulator's first SYNC
@@ -183,6 +204,23 @@ def run(a) -> dict:
     return status
 
 
+def run_isolated(args: list[str], out: str, timeout_s: float = 900.0) -> dict:
+    """One episode (this runner's command line `args`, without --out) in a network namespace of its own, from
+    any process, also one inside a namespace (taohil.pool's workers): its summary.json as a dict. The runner's
+    own output goes to <out>/runner.log. Raises when the runner wrote no summary (it did not start)."""
+    out = os.path.abspath(out)
+    os.makedirs(out, exist_ok=True)
+    argv, env = fresh_netns([sys.executable, "-m", "taohil.episode", "--out", out, *args])
+    p = subprocess.run(argv, env=env, cwd=ROOT, capture_output=True, text=True, timeout=timeout_s)
+    with open(os.path.join(out, "runner.log"), "w") as f:
+        f.write(p.stdout + p.stderr)
+    path = os.path.join(out, "summary.json")
+    if not os.path.exists(path):
+        raise RuntimeError(f"the episode runner wrote no summary (exit {p.returncode}):\n{(p.stdout + p.stderr)[-2000:]}")
+    with open(path) as f:
+        return json.load(f)
+
+
 def summarize(a, status: dict) -> dict:
     from . import plots  # matplotlib: only once the episode is over
     out = os.path.abspath(a.out)
@@ -199,7 +237,7 @@ def summarize(a, status: dict) -> dict:
         if log.stats:
             s = log.stats[-1]
             summary["io"] = {k: getattr(s, k) for k in s.__slots__ if k not in ("utime", "seq")}
-        summary["plots"] = plots.make_plots(log, out)
+        summary["plots"] = plots.make_plots(log, out) if a.plots else []
         summary["digest"] = hil_log.record_digest(log_path)[0]
     with open(os.path.join(out, "summary.json"), "w") as f:
         json.dump(summary, f, indent=2, default=str)
@@ -256,6 +294,15 @@ def main(argv=None) -> int:
     ap.add_argument("--chunk-wait-ms", type=int, default=3000,
                     help="lockstep: how long the firmware waits for a requested chunk before running on [ms]")
     ap.add_argument("--firmware-arg", action="append", default=[], help="extra firmware argument (repeatable)")
+    ap.add_argument("--sim-arg", action="append", default=[],
+                    help="extra emulator argument (repeatable; --sim-arg=--flag for one that starts with -)")
+    ap.add_argument("--policy-cmd", default=None,
+                    help="the chunk source's command line (a leading 'python' is this interpreter; default: the "
+                         "scripted press with --tool and the scene's surface)")
+    ap.add_argument("--truth-every", type=int, default=10,
+                    help="the emulator publishes TAO_SIM_TRUTH every N periods (recordings: a divisor of the 33-cycle "
+                         "state period)")
+    ap.add_argument("--no-plots", dest="plots", action="store_false", help="skip the PNG plots of the summary")
     a = ap.parse_args(argv)
     a.duration = a.duration if a.duration is not None else scene_duration(a.scene)
     ensure_netns()
@@ -274,3 +321,6 @@ def main(argv=None) -> int:
         print(f"plot:    {p}")
     return 0 if status["ok"] else 1
 
+
+if __name__ == "__main__":
+    sys.exit(main())
