@@ -1,0 +1,1 @@
+"""Demonstration data: ``record`` turns recorded HIL episodes into LeRobot datasets (CONTRACTS.md §5)."""

@@ -1,0 +1,197 @@
+"""host_policy.data.record on synthetic inputs: the contact label from truth samples, the force-critical rule, and
+the LeRobot writer (video features included) loaded back and byte-identical across interpreters."""
+import hashlib
+import os
+import subprocess
+import sys
+import types
+
+import numpy as np
+import pytest
+
+from host_policy.data import record
+
+FPS = record.FPS
+
+
+# ------------------------------------------------------------------------------------------- contact label
+def test_contact_is_any_truth_sample_of_the_frame_period():
+    frames = np.arange(0, 33 * 6, 33)
+    truth = np.arange(11, 33 * 6, 11)
+    flags = np.zeros(len(truth), bool)
+    flags[truth == 44] = True          # only in frame 2's period (33, 66]
+    c = record.frame_contact(frames, truth, flags, truth_every=11)
+    assert c.tolist() == [0, 0, 1, 0, 0, 0]
+
+
+def test_a_missing_truth_sample_refuses_the_recording():
+    frames = np.arange(0, 33 * 4, 33)
+    truth = np.array([k for k in range(11, 33 * 4, 11) if k != 55])
+    with pytest.raises(record.RecordingIncomplete, match="55"):
+        record.frame_contact(frames, truth, np.zeros(len(truth), bool), truth_every=11)
+    with pytest.raises(ValueError):
+        record.frame_contact(frames, truth, np.zeros(len(truth), bool), truth_every=10)
+
+
+def test_contact_from_named_object_or_truth_field():
+    obj = lambda name, c: types.SimpleNamespace(name=name, robot_contact=c)  # noqa: E731
+    truths = [types.SimpleNamespace(objects=[obj("table", True), obj("pump", c)], task_contact=not c)
+              for c in (False, True, True)]
+    assert record.contact_from_truth(truths, "object:pump").tolist() == [False, True, True]
+    assert record.contact_from_truth(truths, "field:task_contact").tolist() == [True, False, False]
+    for bad in ("object:cup", "field:nope", "pump"):
+        with pytest.raises(ValueError):
+            record.contact_from_truth(truths, bad)
+
+
+def ev(kind, reason="", cycle=0):
+    return types.SimpleNamespace(__slots__=("utime", "seq", "cycle", "kind", "reason"), utime=0, seq=0, cycle=cycle,
+                                 kind=kind, reason=reason)
+
+
+def test_expert_success_needs_the_emulator_s_success_and_no_failure_or_fault():
+    start, end = ev(0, "scene pump"), ev(4, "outcome reached", 9000)
+    assert record.outcome([start, ev(1, "pump: dispensed"), end], "sim_success")[0]
+    ok, out = record.outcome([start, ev(1, "pump: dispensed"), ev(2, "pump: too hard"), end], "sim_success")
+    assert not ok and out["reason"] == "pump: dispensed; pump: too hard"
+    assert not record.outcome([start, end], "sim_success")[0], "no success event: not a success"
+    assert record.outcome([start, ev(4, "duration limit")], "no_failure")[0]
+    assert not record.outcome([start, ev(3, "robot fault CMD_TIMEOUT"), end], "no_failure")[0]
+    with pytest.raises(ValueError):
+        record.outcome([start, end], "whatever")
+
+
+# ------------------------------------------------------------------------------------------- force-critical
+def rule_on(force_1khz, contact=None):
+    n_cycles = len(force_1khz)
+    cycles = np.arange(0, n_cycles, 33)
+    contact = np.zeros(len(cycles)) if contact is None else contact
+    return cycles, record.ForceCriticalRule()(contact, cycles, force_1khz, valid_from_cycle=233)
+
+
+def test_a_load_step_is_force_critical_around_it_and_nowhere_else():
+    f = np.zeros((6000, 3))
+    f[3000:, 2] = 3.9   # a full can (0.4 kg) lifted at cycle 3000
+    cycles, flag = rule_on(f)
+    hit = cycles[flag]
+    assert hit.min() >= 3000 - 0.2 * 1000 - 33 and hit.max() <= 3000 + 0.3 * 1000 + 33, hit
+    assert flag[np.searchsorted(cycles, 3000)]
+    assert 5 <= flag.sum() <= 20
+
+
+def test_contact_onsets_are_force_critical_from_100_ms_before_to_300_ms_after():
+    n = 200
+    contact = np.zeros(n)
+    contact[100:150] = 1
+    _, flag = rule_on(np.zeros((n * 33, 3)), contact)
+    assert np.nonzero(flag)[0].tolist() == list(range(100 - 3, 100 + 9 + 1))
+
+
+def test_stick_slip_at_10_hz_and_the_start_up_bias_are_not_load_changes():
+    t = np.arange(8000) * 1e-3
+    f = np.zeros((8000, 3))
+    f[:, 2] = 10.0
+    f[:, 0] = 4.0 * np.sign(np.sin(2 * np.pi * 10.0 * t))  # the lateral limit cycle of a tool at mu F_n
+    f[:200] = [0.0, 0.0, 2.5]                               # before the F/T bias capture ends
+    _, flag = rule_on(f)
+    assert not flag.any()
+
+
+# ------------------------------------------------------------------------------------------- the writer
+def synthetic_episode(seed, n=40, cams=("head", "wrist_right")):
+    rng = np.random.default_rng(seed)
+    cycles = np.arange(n) * 33
+    frames = {
+        "observation.state": rng.standard_normal((n, 15)).astype(np.float32),
+        "observation.wrench": rng.standard_normal((n, 6)).astype(np.float32),
+        "observation.wrench_window": rng.standard_normal((n, 64, 6)).astype(np.float32),
+        "action": rng.standard_normal((n, 8)).astype(np.float32),
+        "action.wrench_desired": rng.standard_normal((n, 6)).astype(np.float32),
+        "contact": (np.arange(n) > n // 2).astype(np.float32)[:, None],
+        "force_critical": np.zeros((n, 1), np.float32),
+        "observation.cycle": cycles[:, None],
+    }
+    yy, xx = np.mgrid[0:48, 0:64]
+    for k, cam in enumerate(cams):
+        # A moving bright square on a gradient: what an encoder must keep apart frame to frame.
+        img = np.zeros((n, 48, 64, 3), np.uint8)
+        img[..., 0] = (xx * 4)[None]
+        img[..., 1] = (yy * 5)[None]
+        for i in range(n):
+            img[i, 10:22, (i + 7 * k) % 50:(i + 7 * k) % 50 + 12, 2] = 250
+        frames[f"observation.images.{cam}"] = img
+    w = np.zeros(n * 33, dtype=[("cycle", np.int64), ("wrench", np.float32, (6,))])
+    w["cycle"] = np.arange(n * 33)
+    meta = {"task": "synthetic", "variant": "id", "seed": seed, "instruction": "do the synthetic thing",
+            "success": seed != 1, "failed": seed == 1, "frames": n}
+    return record.Episode(frames, w, meta)
+
+
+def digest(root):
+    h = {}
+    for dp, _, fn in os.walk(root):
+        for f in fn:
+            p = os.path.join(dp, f)
+            h[os.path.relpath(p, root)] = hashlib.sha256(open(p, "rb").read()).hexdigest()
+    return h
+
+
+WRITE = """
+import sys
+from host_policy.data import record
+eps = [record.Episode.load(p) for p in sys.argv[2:]]
+record.write_dataset(sys.argv[1], "tao-force/synthetic", eps)
+"""
+
+
+@pytest.fixture(scope="module")
+def written(tmp_path_factory):
+    """The same two episodes written here and in another interpreter with another string-hash seed (lerobot
+    orders its stats by a set of strings: that must not reach the bytes)."""
+    d = tmp_path_factory.mktemp("synthetic")
+    paths = []
+    for s in (0, 1):
+        p = str(d / f"ep{s}.npz")
+        synthetic_episode(s).save(p)
+        paths.append(p)
+    here, there = str(d / "here"), str(d / "there")
+    record.write_dataset(here, "tao-force/synthetic", [record.Episode.load(p) for p in paths])
+    subprocess.run([sys.executable, "-c", WRITE, there, *paths], check=True, capture_output=True,
+                   env=dict(os.environ, PYTHONHASHSEED="0"))
+    return here, there
+
+
+def test_the_written_dataset_loads_with_video_features_and_the_schema(written):
+    ds = record.load(written[0])
+    assert ds.num_episodes == 2 and len(ds) == 80 and ds.fps == FPS
+    assert set(ds.meta.video_keys) == {"observation.images.head", "observation.images.wrist_right"}
+    item = ds[45]
+    assert tuple(item["observation.images.head"].shape) == (3, 48, 64)   # lerobot returns CHW float in [0, 1]
+    assert tuple(item["observation.wrench_window"].shape) == (64, 6)
+    assert tuple(item["observation.state"].shape) == (15,) and tuple(item["action"].shape) == (8,)
+    src = synthetic_episode(1)
+    np.testing.assert_array_equal(item["observation.state"].numpy(), src.frames["observation.state"][5])
+    # AV1 is lossy: the decoded image is close to what was written (mean abs error a few levels of 255).
+    img = (item["observation.images.head"].permute(1, 2, 0).numpy() * 255.0)
+    err = np.abs(img - src.frames["observation.images.head"][5].astype(float)).mean()
+    assert err < 8.0, err
+    assert item["task"] == "do the synthetic thing"
+
+
+def test_failed_episodes_are_kept_flagged_and_filtered(written):
+    eps = record.read_episodes(written[0])
+    assert [e["seed"] for e in eps] == [0, 1] and [e["failed"] for e in eps] == [False, True]
+    assert record.training_episodes(written[0]) == [0]
+    assert record.load(written[0]).num_episodes == 2
+
+
+def test_two_writes_in_two_interpreters_are_byte_identical_videos_included(written):
+    a, b = digest(written[0]), digest(written[1])
+    assert any(k.endswith(".mp4") for k in a)
+    assert a == b, {k for k in a if a[k] != b.get(k)}
+
+
+def test_an_episode_with_other_features_is_refused(tmp_path):
+    eps = [synthetic_episode(0), synthetic_episode(1, cams=("head",))]
+    with pytest.raises(ValueError, match="features"):
+        record.write_dataset(str(tmp_path / "ds"), "tao-force/x", eps)
