@@ -3,6 +3,7 @@
 #   make test     every test: C/C++ (ctest, release and ASan+UBSan), Python (pytest), the QEMU vcan harness
 #   make bench    the benchmarks; each prints p50/p99/p99.9/max
 #   make run      one full emulated episode on the embedded default; prints where plots and logs are
+#   make demos    the demonstration datasets (config/demos.toml) into out/demos; DEMOS_ARGS="--episodes 4" etc.
 # Set-up (apt packages, .venv with pinned versions, the project's packages installed editable) runs by itself the
 # first time and again when its inputs change.
 
@@ -14,7 +15,7 @@ ASAN  := $(ROOT)/build/asan
 JOBS  ?= $(shell nproc)
 CMAKE_ARGS := -G Ninja -DTAO_PYTHON=$(PY) -Wno-dev
 
-.PHONY: all setup build build-asan test bench run clean
+.PHONY: all setup build build-asan test bench run demos clean
 all: build build-asan
 
 .stamps/setup: scripts/setup.sh pyproject.toml $(wildcard deps/*.txt) $(wildcard scripts/setup.d/*.sh)
@@ -38,6 +39,9 @@ bench: build
 
 run: build
 	@bash scripts/run.sh
+
+demos: build
+	@$(PY) tools/make_demos.py $(DEMOS_ARGS)
 
 clean:
 	rm -rf build

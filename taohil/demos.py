@@ -1,0 +1,311 @@
+"""Demonstrations: scripted experts recorded through the whole HIL stack into LeRobot datasets (issue 16).
+Front end: tools/make_demos.py (`make demos`).
+
+    tools/make_demos.py                                   the default set (config/demos.toml) into out/demos
+    tools/make_demos.py --tasks pump --episodes 4 --out /tmp/d
+    tools/make_demos.py --address auto                    episodes on a running Ray cluster
+
+Each episode is one HIL run (taohil.episode: emulator, firmware, the task's expert as the chunk source,
+lcm-logger) in a network namespace of its own, run as a Ray task by taohil.pool, converted by
+host_policy.data.record into frames, and cached under <out>/cache/<task>/<variant>/<seed>/ (an interrupted
+run resumes; --fresh records everything again). Then, per task, in seed order:
+    <out>/<task>/                    the LeRobot dataset (meta/tao_episodes.jsonl: seed, outcome, failed flag);
+                                     <task>_<variant>/ for --variant other than id
+    <out>/contact_sheet_<task>.png   camera frames, the force, the contact label and force-critical segments
+    <out>/summary.md, summary.json   episodes, frames, expert success, contact fraction per task
+Seeds come from taohil.seeds.DEMO (evaluation draws from the disjoint EVAL range).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import shlex
+import shutil
+import sys
+import time
+import tomllib
+
+from . import pool, seeds
+from .env import ROOT, build_dir, ensure_netns
+
+CONFIG = os.path.join(ROOT, "config", "demos.toml")
+DEFAULT_OUT = os.path.join(ROOT, "out", "demos")
+# The firmware's lockstep watchdogs in recordings (defaults 3000 and 250 ms). The SYNC timeout stays below the
+# runner's 5 s SIGTERM grace: the firmware notices SIGTERM only between SYNC waits (an episode that ends on its
+# outcome costs this much wall time at its end).
+CHUNK_WAIT_MS = 20000
+SYNC_TIMEOUT_MS = 1000
+
+
+def load_config(path: str = CONFIG) -> dict:
+    with open(path, "rb") as f:
+        cfg = tomllib.load(f)
+    if "tasks" not in cfg or not cfg["tasks"]:
+        raise ValueError(f"{path}: no [tasks.NAME] tables")
+    d = cfg.get("defaults", {})
+    for name, t in cfg["tasks"].items():
+        missing = [k for k in ("scene", "instruction", "expert", "contact") if k not in t]
+        if missing:
+            raise ValueError(f"{path}: [tasks.{name}] lacks {missing}")
+        for k in ("cameras", "sim_args", "runner_args", "truth_every", "timeout_s"):
+            t.setdefault(k, d.get(k))
+        t.setdefault("criterion", "sim_success")
+    return cfg
+
+
+def _fill(words: list, **kw) -> list[str]:
+    return [str(w).format(**kw) for w in words]
+
+
+def episode_params(task: str, t: dict, variant: str, seed: int) -> dict:
+    """Everything that decides one episode (the pool's spec params; a change re-records it)."""
+    kw = {"seed": seed, "variant": variant, "task": task, "python": "python"}
+    return {"task": task, "variant": variant, "seed": seed, "scene": t["scene"], "instruction": t["instruction"],
+            "expert": _fill(t["expert"], **kw), "runner_args": _fill(t["runner_args"] or [], **kw),
+            "sim_args": _fill(t["sim_args"] or [], **kw), "contact": t["contact"], "criterion": t["criterion"],
+            "cameras": list(t["cameras"] or []), "truth_every": int(t["truth_every"]),
+            "duration_s": t.get("duration_s"), "timeout_s": float(t["timeout_s"]),
+            "force_critical": dict(t.get("force_critical", {}))}
+
+
+def episode_specs(cfg: dict, tasks: list[str], n: int, first_seed: int = 0, variant: str = "id") -> list[pool.Spec]:
+    unknown = [t for t in tasks if t not in cfg["tasks"]]
+    if unknown:
+        raise ValueError(f"unknown tasks {unknown}; config/demos.toml has {sorted(cfg['tasks'])}")
+    return [pool.Spec(f"{task}/{variant}/{seed:06d}", episode_params(task, cfg["tasks"][task], variant, seed))
+            for task in tasks for seed in seeds.seeds(seeds.DEMO, n, first_seed)]
+
+
+def record_config(p: dict):
+    from host_policy.data.record import ForceCriticalRule, RecordConfig
+    return RecordConfig(task=p["task"], variant=p["variant"], seed=p["seed"], instruction=p["instruction"],
+                        contact=p["contact"], criterion=p["criterion"], cameras=tuple(p["cameras"]),
+                        truth_every=p["truth_every"], force_critical=ForceCriticalRule(**p["force_critical"]))
+
+
+def record_episode(p: dict, workdir: str, keep_logs: bool = False) -> dict:
+    """The pool's episode function: one HIL run in its own network namespace, converted into workdir/episode.npz."""
+    from host_policy.data import record
+    from .episode import run_isolated
+
+    run_dir = os.path.join(workdir, "run")
+    # Lockstep's wall-clock watchdogs far beyond any scheduling stall of a loaded machine: a recording must be a
+    # function of its seed (record.lockstep_broken refuses one where a watchdog fired anyway).
+    args = ["--scene", os.path.join(ROOT, p["scene"]), "--seed", str(p["seed"]), "--policy-cmd",
+            shlex.join(p["expert"]), "--truth-every", str(p["truth_every"]), "--no-plots",
+            "--timeout", str(p["timeout_s"]), "--chunk-wait-ms", str(CHUNK_WAIT_MS),
+            f"--firmware-arg=--sync-timeout-ms={SYNC_TIMEOUT_MS}"]
+    args += ["--duration", str(p["duration_s"])] if p["duration_s"] else []
+    args += [f"--sim-arg={a}" for a in p["sim_args"]] + p["runner_args"]
+    summary = run_isolated(args, run_dir, timeout_s=p["timeout_s"] + 60)
+    st = summary["status"]
+    if not st["ok"]:
+        raise RuntimeError(f"the episode did not run through: {st['reason']}\n{st.get('tail', '')}")
+    ep = record.episode_from_logs(run_dir, record_config(p))
+    ep.save(os.path.join(workdir, "episode.npz"))
+    if not keep_logs:
+        for f in os.listdir(run_dir):
+            if f.endswith(".lcmlog"):
+                os.remove(os.path.join(run_dir, f))
+    m = ep.meta
+    return {k: m[k] for k in ("task", "variant", "seed", "success", "failed", "frames", "contact_fraction",
+                              "force_critical_fraction", "expert")} | {"reason": m["outcome"]["reason"],
+                                                                      "episode_wall_s": st["wall_s"]}
+
+
+def record_episode_keep_logs(p: dict, workdir: str) -> dict:
+    return record_episode(p, workdir, keep_logs=True)
+
+
+def episode_file(cache: str, rec: dict) -> str:
+    return os.path.join(cache, rec["key"], "episode.npz")
+
+
+# -------------------------------------------------------------------------------------------- the outputs
+def task_summary(task: str, recs: list[dict]) -> dict:
+    ok = [r["result"] for r in recs if r["ok"]]
+    frames = sum(r["frames"] for r in ok)
+    return {"task": task, "episodes": len(ok), "errors": len(recs) - len(ok),
+            "expert_success": sum(r["success"] for r in ok), "failed_kept": sum(r["failed"] for r in ok),
+            "frames": frames,
+            "contact_fraction": sum(r["contact_fraction"] * r["frames"] for r in ok) / frames if frames else 0.0,
+            "force_critical_fraction": sum(r["force_critical_fraction"] * r["frames"] for r in ok) / frames
+            if frames else 0.0,
+            "seeds": [r["seed"] for r in ok], "failed_seeds": [r["seed"] for r in ok if r["failed"]],
+            "error_keys": [r["key"] for r in recs if not r["ok"]]}
+
+
+def render_summary(rows: list[dict], wall_s: float, workers: str) -> str:
+    head = "| task | episodes | frames | expert success | failed (kept, flagged) | contact fraction | force-critical | errors |"
+    lines = [head, "|" + "---|" * 8]
+    for r in rows:
+        rate = 100.0 * r["expert_success"] / r["episodes"] if r["episodes"] else 0.0
+        lines.append(f"| {r['task']} | {r['episodes']} | {r['frames']} | {r['expert_success']}/{r['episodes']} "
+                     f"({rate:.1f} %) | {r['failed_kept']} | {r['contact_fraction']:.3f} | "
+                     f"{r['force_critical_fraction']:.3f} | {r['errors']} |")
+    lines.append(f"\n{sum(r['episodes'] for r in rows)} episodes in {wall_s:.0f} s wall ({workers}).")
+    return "\n".join(lines) + "\n"
+
+
+def print_summary(rows: list[dict]) -> None:
+    from rich.console import Console
+    from rich.table import Table
+    tab = Table(title="demonstrations")
+    for c in ("task", "episodes", "frames", "expert success", "failed (kept)", "contact fraction", "force-critical",
+              "errors"):
+        tab.add_column(c, justify="left" if c == "task" else "right")
+    for r in rows:
+        rate = 100.0 * r["expert_success"] / r["episodes"] if r["episodes"] else 0.0
+        tab.add_row(r["task"], str(r["episodes"]), str(r["frames"]), f"{rate:.1f} %", str(r["failed_kept"]),
+                    f"{r['contact_fraction']:.3f}", f"{r['force_critical_fraction']:.3f}", str(r["errors"]))
+    Console().print(tab)
+
+
+def contact_sheet(task: str, episodes: list, path: str) -> str:
+    """Camera frames of the first episode (at the start, the first contact onset, mid-contact, the end) and, for
+    each episode given, the compensated force with c_t shaded and the force-critical frames marked."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    from .plots import shade_gate
+
+    ep0 = episodes[0]
+    cams = sorted(k for k in ep0.frames if k.startswith("observation.images."))
+    c0 = ep0.frames["contact"][:, 0]
+    on = np.nonzero(c0 > 0.5)[0]
+    picks = [0, int(on[0]) if len(on) else 0, int(on[len(on) // 2]) if len(on) else 0, ep0.num_frames - 1]
+    n_img = max(1, len(cams))
+    fig = plt.figure(figsize=(12, 2.2 * n_img + 2.4 * len(episodes)))
+    grid = fig.add_gridspec(n_img + len(episodes), len(picks), height_ratios=[1.1] * n_img + [1.0] * len(episodes))
+    for r in range(n_img):
+        for c, f in enumerate(picks):
+            ax = fig.add_subplot(grid[r, c])
+            ax.set_xticks([])
+            ax.set_yticks([])
+            if cams:
+                ax.imshow(ep0.frames[cams[r]][f])
+                ax.set_title(f"{cams[r].split('.')[-1]}  frame {f}  c={int(c0[f])}", fontsize=8)
+            else:
+                ax.text(0.5, 0.5, f"frame {f} (c={int(c0[f])})\nno camera features recorded", ha="center",
+                        va="center", fontsize=8, transform=ax.transAxes)
+    for i, ep in enumerate(episodes):
+        ax = fig.add_subplot(grid[n_img + i, :])
+        t = ep.frames["observation.cycle"][:, 0] * 1e-3
+        w = ep.frames["observation.wrench"]
+        c = ep.frames["contact"][:, 0] > 0.5
+        shade_gate(ax, t, c)
+        ax.plot(t, w[:, 2], lw=1.0, label="$F_z$ (compensated)")
+        ax.plot(t, np.linalg.norm(w[:, :3], axis=1), lw=0.8, label="$|F|$")
+        ax.plot(t, ep.frames["action.wrench_desired"][:, 2], lw=0.8, ls="--", label="$F^d_z$")
+        fc = ep.frames["force_critical"][:, 0] > 0.5
+        lo = ax.get_ylim()[0]
+        ax.plot(t[fc], np.full(fc.sum(), lo), "|", color="crimson", ms=6, label="force-critical")
+        m = ep.meta
+        ax.set_title(f"seed {m['seed']}: {'success' if m['success'] else 'FAILED'} ({m['outcome']['reason']}); "
+                     f"contact c_t shaded", fontsize=8)
+        ax.set_ylabel("[N]")
+        ax.grid(alpha=0.3)
+        if i == 0:
+            ax.legend(loc="upper right", fontsize=7, ncol=4)
+    fig.axes[-1].set_xlabel("firmware time [s]")
+    fig.suptitle(f"{task}: {episodes[0].meta['instruction']}", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+    return path
+
+
+def dataset_name(task: str, variant: str) -> str:
+    return task if variant == "id" else f"{task}_{variant}"
+
+
+def assemble(out: str, cache: str, task: str, variant: str, recs: list[dict], sheet_episodes: int = 3) -> dict:
+    """The task's LeRobot dataset from the cached episodes (seed order), its contact sheet; its summary row."""
+    from host_policy.data import record
+    done = sorted((r for r in recs if r["ok"]), key=lambda r: r["params"]["seed"])
+    name = dataset_name(task, variant)
+    row = task_summary(name, recs)
+    if not done:
+        return row
+    root = os.path.join(out, name)
+    n = record.write_dataset(root, f"tao-force/{name}", (record.Episode.load(episode_file(cache, r)) for r in done))
+    row["dataset"] = root
+    row["contact_sheet"] = contact_sheet(task, [record.Episode.load(episode_file(cache, r))
+                                                for r in done[:sheet_episodes]],
+                                         os.path.join(out, f"contact_sheet_{name}.png"))
+    assert n == len(done)
+    return row
+
+
+def make_demos(tasks: list[str], episodes: int, out: str, *, first_seed: int = 0, variant: str = "id",
+               workers: int | None = None,
+               address: str | None = None, fresh: bool = False, keep_logs: bool = False, config: str = CONFIG,
+               progress: bool = True) -> dict:
+    """Record, assemble, summarise (the module doc); returns the summary dict also written to summary.json."""
+    cfg = load_config(config)
+    specs = episode_specs(cfg, tasks, episodes, first_seed, variant)
+    out = os.path.abspath(out)
+    cache = os.path.join(out, "cache")
+    if fresh:
+        shutil.rmtree(cache, ignore_errors=True)
+    t0 = time.monotonic()
+    fn = record_episode_keep_logs if keep_logs else record_episode
+    recs = pool.run(specs, fn, cache, workers=workers, address=address, progress="demos" if progress else None)
+    t_record = time.monotonic() - t0
+    rows = [assemble(out, cache, t, variant, [r for r in recs if r["params"]["task"] == t]) for t in tasks]
+    wall = time.monotonic() - t0
+    how = f"Ray cluster {address}" if address else ("in-process" if workers == 0 else
+                                                    f"local Ray, {workers or os.cpu_count()} workers")
+    summary = {"tasks": rows, "wall_s": round(wall, 1), "record_s": round(t_record, 1), "workers": how,
+               "episodes_per_task": episodes, "first_seed": first_seed, "variant": variant, "out": out,
+               "errors": {r["key"]: r["error"] for r in recs if not r["ok"]}}
+    with open(os.path.join(out, "summary.json"), "w") as f:
+        json.dump(summary, f, indent=1, sort_keys=True)
+    with open(os.path.join(out, "summary.md"), "w") as f:
+        f.write(render_summary(rows, wall, how))
+    return summary
+
+
+def main(argv=None) -> int:
+    cfg = load_config()
+    d = cfg.get("defaults", {})
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
+                                 formatter_class=argparse.RawDescriptionHelpFormatter, epilog=__doc__)
+    ap.add_argument("--tasks", nargs="+", default=d.get("tasks", sorted(cfg["tasks"])),
+                    help=f"tasks of config/demos.toml (default: {' '.join(d.get('tasks', []))}; all: {' '.join(cfg['tasks'])})")
+    ap.add_argument("--episodes", type=int, default=d.get("episodes", 50), help="ID episodes per task")
+    ap.add_argument("--first-seed", type=int, default=0, help="index of the first seed in the demo range")
+    ap.add_argument("--variant", default="id", help="the tasks' condition (id, ood: needs runner_args that pass it on)")
+    ap.add_argument("--out", default=DEFAULT_OUT)
+    ap.add_argument("--workers", type=int, default=None, help="parallel episodes (default: cores; 0: no Ray)")
+    ap.add_argument("--address", default=None, help="join this Ray cluster (default: a local one on 127.0.0.1)")
+    ap.add_argument("--fresh", action="store_true", help="ignore the cache: record every episode again")
+    ap.add_argument("--keep-logs", action="store_true", help="keep each run's LCM logs in the cache")
+    a = ap.parse_args(argv)
+    if not a.address:
+        ensure_netns()  # the local Ray head and every episode's own namespace inside a private one
+    missing = [p for p in (os.path.join(build_dir(), "firmware", "tao_firmware"),
+                           os.path.join(build_dir(), "sim_ode", "tao_sim")) if not os.path.exists(p)]
+    if missing:
+        print("make_demos: not built: " + ", ".join(missing) + " (make build)", file=sys.stderr)
+        return 2
+    s = make_demos(a.tasks, a.episodes, a.out, first_seed=a.first_seed, variant=a.variant, workers=a.workers,
+                   address=a.address,
+                   fresh=a.fresh, keep_logs=a.keep_logs)
+    print_summary(s["tasks"])
+    print(f"{sum(r['episodes'] for r in s['tasks'])} episodes in {s['wall_s']} s wall ({s['workers']}); "
+          f"recording {s['record_s']} s")
+    for r in s["tasks"]:
+        if "dataset" in r:
+            print(f"dataset: {r['dataset']}   contact sheet: {r['contact_sheet']}")
+    for k, e in s["errors"].items():
+        print(f"ERROR {k}: {e.strip().splitlines()[-1]}", file=sys.stderr)
+    print(f"summary: {os.path.join(s['out'], 'summary.md')}")
+    return 1 if s["errors"] else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,212 @@
+"""make demos end to end on what exists today: the pump scene with the scripted press as its expert, recorded
+through emulator, CAN bus, firmware and LCM into a LeRobot dataset; twice (Ray with two parallel episodes, each in
+its own network namespace, and in-process one after the other), plus one deliberately wrong expert.
+
+The run logs of the in-process generation are kept: the tests check the dataset against them."""
+import hashlib
+import os
+
+import lcm
+import numpy as np
+import pytest
+
+from host_policy.data import record
+from taohil import demos, hil_log, seeds
+
+TASK = "pump"
+# A wrong expert: the second press level 30 N is past the pump's 25 N force limit ("too hard").
+TOO_HARD = """
+[tasks.pump_too_hard]
+scene = "sim_ode/scenes/pump.toml"
+instruction = "press the pump head down until it dispenses, without pressing too hard"
+expert = ["{python}", "-m", "host_policy.runtime.scripted", "--arm", "right", "--tool", "eraser",
+          "--surface-z", "0.48", "--f2", "30.0"]
+contact = "object:pump"
+criterion = "sim_success"
+"""
+
+
+@pytest.fixture(scope="module")
+def gen(tmp_path_factory, hil):
+    d = tmp_path_factory.mktemp("demos")
+    cfg = d / "demos.toml"
+    cfg.write_text(open(demos.CONFIG).read() + TOO_HARD)
+    ray = demos.make_demos([TASK], 2, str(d / "ray"), workers=2, config=str(cfg), progress=False)
+    inline = demos.make_demos([TASK], 2, str(d / "inline"), workers=0, keep_logs=True, config=str(cfg),
+                              progress=False)
+    wrong = demos.make_demos(["pump_too_hard"], 1, str(d / "wrong"), workers=0, config=str(cfg), progress=False)
+    for s in (ray, inline, wrong):
+        assert not s["errors"], s["errors"]
+    return {"ray": ray, "inline": inline, "wrong": wrong, "dir": d}
+
+
+def root(gen, which="inline", task=TASK):
+    return os.path.join(gen[which]["out"], task)
+
+
+def run_dir(gen, seed):
+    return os.path.join(gen["inline"]["out"], "cache", TASK, "id", f"{seed:06d}", "run")
+
+
+def files(r):
+    out = {}
+    for dp, _, fn in os.walk(r):
+        for f in fn:
+            p = os.path.join(dp, f)
+            out[os.path.relpath(p, r)] = hashlib.sha256(open(p, "rb").read()).hexdigest()
+    return out
+
+
+@pytest.fixture(scope="module")
+def ds(gen):
+    return record.load(root(gen))
+
+
+def episode_frames(ds, e):
+    """The frames of episode e as numpy arrays, keyed like the dataset (through lerobot's hf_dataset)."""
+    a, b = ds.meta.episodes[e]["dataset_from_index"], ds.meta.episodes[e]["dataset_to_index"]
+    rows = ds.hf_dataset.with_format("numpy")[a:b]
+    return {k: np.asarray(v) for k, v in rows.items()}
+
+
+def raw_log(gen, seed):
+    log = hil_log.read(os.path.join(run_dir(gen, seed), "firmware.lcmlog"))
+    end = [ev for ev in lcm.EventLog(os.path.join(run_dir(gen, seed), "all.lcmlog"), "r")
+           if ev.channel == "TAO_SIM_EPISODE"]
+    from tao import sim_episode_t
+    end_cycle = next(m.cycle for m in map(sim_episode_t.decode, (e.data for e in end)) if m.kind == 4)
+    return log, end_cycle
+
+
+# ----------------------------------------------------------------------------------------------- the tests
+def test_two_generations_with_the_same_seeds_are_byte_identical_ray_or_not(gen):
+    a, b = files(root(gen, "ray")), files(root(gen, "inline"))
+    assert a == b, sorted(k for k in set(a) | set(b) if a.get(k) != b.get(k))
+
+
+def test_the_dataset_loads_back_with_lerobot_in_the_contract_schema(gen, ds):
+    assert ds.num_episodes == 2 and ds.fps == 30
+    eps = record.read_episodes(root(gen))
+    assert len(ds) == sum(e["frames"] for e in eps)
+    shapes = {k: tuple(v["shape"]) for k, v in ds.meta.features.items()}
+    want = {"observation.state": (15,), "observation.wrench": (6,), "observation.wrench_window": (64, 6),
+            "action": (8,), "action.wrench_desired": (6,), "contact": (1,), "force_critical": (1,),
+            "observation.cycle": (1,)}
+    assert {k: shapes[k] for k in want} == want
+    assert ds.meta.features["observation.cycle"]["dtype"] == "int64"
+    assert not ds.meta.video_keys, "no cameras yet: no image features"
+    item = ds[len(ds) - 1]
+    assert tuple(item["observation.wrench_window"].shape) == (64, 6) and item["task"] == eps[1]["instruction"]
+
+
+def test_frames_are_the_30_hz_states_without_gaps_and_their_timestamps(gen, ds):
+    for e, seed in enumerate((0, 1)):
+        f = episode_frames(ds, e)
+        n = len(f["frame_index"])
+        assert f["frame_index"].tolist() == list(range(n))
+        np.testing.assert_allclose(f["timestamp"], np.arange(n) / 30.0, atol=1e-6)
+        assert f["observation.cycle"].reshape(-1).tolist() == [33 * i for i in range(n)]
+        log, end_cycle = raw_log(gen, seed)
+        # One frame per state cycle the emulator ran (lockstep re-publishes a state whose chunk is late).
+        states = list({s.cycle: s for s in log.states["RIGHT"] if s.cycle <= end_cycle}.values())
+        assert n == len(states)
+        np.testing.assert_array_equal(f["observation.state"][:, :7], np.array([s.q for s in states], np.float32))
+        np.testing.assert_array_equal(f["observation.state"][:, 14], 0.0)   # no gripper yet
+
+
+def test_the_wrench_window_is_the_1khz_stream_up_to_the_frame(gen, ds):
+    f = episode_frames(ds, 1)
+    log, _ = raw_log(gen, 1)
+    tel = log.telemetry["RIGHT"]
+    by_cycle = dict(zip(tel.cycle.tolist(), tel.wrench_ext.astype(np.float32)))
+    for i in (0, 1, 2, 40, len(f["frame_index"]) - 1):
+        c = int(f["observation.cycle"].reshape(-1)[i])
+        want = np.stack([by_cycle[max(k, 0)] for k in range(c - 63, c + 1)])
+        np.testing.assert_array_equal(f["observation.wrench_window"][i], want)
+        np.testing.assert_array_equal(f["observation.wrench"][i], by_cycle[c])
+    full = np.load(os.path.join(root(gen), record.WRENCH_DIR, "episode_000001.npy"))
+    assert full["cycle"].tolist() == list(range(len(full))) and np.array_equal(full["wrench"][-1], by_cycle[len(full) - 1])
+
+
+def test_each_action_is_the_chunk_frame_commanded_for_that_frame(gen, ds):
+    f = episode_frames(ds, 0)
+    log, _ = raw_log(gen, 0)
+    cyc = f["observation.cycle"].reshape(-1)
+    checked = 0
+    for r in log.chunks:
+        ch = r.chunk
+        for j in range(6):  # the next chunk comes 6 frames later
+            i = np.searchsorted(cyc, ch.obs_cycle + 33 * j)
+            if i < len(cyc) and cyc[i] == ch.obs_cycle + 33 * j:
+                np.testing.assert_array_equal(f["action"][i, :7], np.float32(ch.q_target[j]))
+                np.testing.assert_array_equal(f["action.wrench_desired"][i], np.float32(ch.wrench_d[j]))
+                checked += 1
+    assert checked == len(cyc)
+    assert np.all(f["action"][:, 7] == 0.0), "no gripper column yet"
+
+
+def runs_of(mask):
+    """(start, stop) of the runs of True."""
+    d = np.diff(np.r_[0, mask.astype(int), 0])
+    return list(zip(np.nonzero(d == 1)[0], np.nonzero(d == -1)[0]))
+
+
+def test_contact_labels_agree_with_the_recorded_wrench(gen, ds):
+    """A sustained stretch (>= 10 frames, 0.33 s) labelled in contact has force on the tool, one labelled free
+    has none: |F| > 1 N in every labelled frame after the first 100 ms of contact (the pump's preload is 4 N,
+    the press 9-11 N); |F| < 0.5 N in free motion (filtered sensor noise ~0.03 N; the tool's inertial
+    reaction at these accelerations < 0.1 N). The label rises within 3 frames of the force crossing 1 N."""
+    for e in range(2):
+        f = episode_frames(ds, e)
+        c = f["contact"].reshape(-1) > 0.5
+        fn = np.linalg.norm(f["observation.wrench"][:, :3], axis=1)
+        valid = f["observation.cycle"].reshape(-1) >= 233   # after the F/T bias capture
+        assert 0.2 < c.mean() < 0.95
+        for a, b in runs_of(c):
+            assert np.all(fn[a + 3:b] > 1.0), (e, a, b, fn[a:b].min())
+        for a, b in runs_of(~c & valid):
+            if b - a >= 10:
+                assert np.all(fn[a:b - 1] < 0.5), (e, a, b, fn[a:b].max())
+        onset = runs_of(c)[0][0]
+        first_force = int(np.nonzero(valid & (fn > 1.0))[0][0])
+        assert abs(first_force - onset) <= 3
+
+
+def test_force_critical_marks_the_contact_onset_and_not_the_whole_episode(gen, ds):
+    for e in range(2):
+        f = episode_frames(ds, e)
+        c = f["contact"].reshape(-1) > 0.5
+        fc = f["force_critical"].reshape(-1) > 0.5
+        onset = runs_of(c)[0][0]
+        assert fc[onset - 3:onset + 10].all()
+        assert 0.03 < fc.mean() < 0.5
+        assert not fc[:6].any(), "the start-up bias capture is no load change"
+
+
+def test_seeds_outcomes_and_the_summary_are_recorded(gen):
+    eps = record.read_episodes(root(gen))
+    assert [e["seed"] for e in eps] == [0, 1] and all(seeds.range_of(e["seed"]) == "demo" for e in eps)
+    assert all(e["success"] and not e["failed"] for e in eps), [e["outcome"]["reason"] for e in eps]
+    assert all("dispensed" in e["outcome"]["reason"] and e["expert"] == "scripted-press-v1" for e in eps)
+    assert eps[0]["frames"] != eps[1]["frames"], "the seeded expert varies its timing"
+    assert record.training_episodes(root(gen)) == [0, 1]
+    row = gen["inline"]["tasks"][0]
+    assert (row["episodes"], row["expert_success"], row["frames"]) == (2, 2, sum(e["frames"] for e in eps))
+    assert os.path.getsize(row["contact_sheet"]) > 10_000
+    assert "| pump | 2 |" in open(os.path.join(gen["inline"]["out"], "summary.md")).read()
+
+
+def test_a_failed_expert_episode_is_kept_flagged_and_excluded_from_training(gen):
+    r = root(gen, "wrong", "pump_too_hard")
+    (e,) = record.read_episodes(r)
+    assert e["failed"] and not e["success"] and "too hard" in e["outcome"]["reason"]
+    assert record.load(r).num_episodes == 1 and record.training_episodes(r) == []
+    row = gen["wrong"]["tasks"][0]
+    assert (row["episodes"], row["expert_success"], row["failed_kept"]) == (1, 0, 1)
+
+
+def test_configured_cameras_without_images_refuse_the_recording(gen):
+    cfg = demos.record_config(demos.episode_params(TASK, demos.load_config()["tasks"][TASK], "id", 0))
+    cfg.cameras = ("head",)
+    with pytest.raises(record.RecordingIncomplete, match="camera"):
+        record.episode_from_logs(run_dir(gen, 0), cfg)
