@@ -10,10 +10,10 @@ tools/hil_run.py (`make run`).
 Recorded demonstrations (taohil.demos) run it once per episode, each in a fresh network namespace
 (:func:`taohil.env.fresh_netns`), and convert its logs into a LeRobot episode afterwards (host_policy.data.record).
 
-It starts the processes (policy, lcm-logger, firmware, emulator, in that order: each waits for the next),
+It starts the processes (policy, LCM recorder, firmware, emulator, in that order: each waits for the next),
 watches them, stops all of them as soon as one fails, and writes into --out:
     firmware.lcmlog   the firmware's record + telemetry log (tools/replay.py, lcm-logplayer, lcm-spy)
-    all.lcmlog        every LCM message of the run (lcm-logger), the emulator's ground truth included
+    all.lcmlog        every LCM message of the run (taohil.lcm_record), the emulator's ground truth included
     *.out             each process's stdout/stderr
     summary.json/.txt metrics: force tracking in contact, command steps at contact entry/exit, faults
     wrench_right.png, transitions_right.png
@@ -25,7 +25,6 @@ import argparse
 import json
 import os
 import shlex
-import shutil
 import signal
 import subprocess
 import sys
@@ -95,15 +94,15 @@ def wait_for_line(p: "Proc", text: str, timeout_s: float) -> None:
     raise RuntimeError(f"{p.name} not ready within {timeout_s} s:\n{p.tail()}")
 
 
-def wait_for_file(p: "Proc", path: str, timeout_s: float) -> None:
-    """Wait until `p` has created `path` (lcm-logger: its log file, opened at start-up)."""
-    t_end = time.monotonic() + timeout_s
-    while not os.path.exists(path):
-        if p.poll() is not None:
-            raise RuntimeError(f"{p.name} exited {p.poll()} during start-up:\n{p.tail()}")
-        if time.monotonic() > t_end:
-            raise RuntimeError(f"{p.name} did not create {path} within {timeout_s} s")
-        time.sleep(0.02)
+def udp_counters() -> dict:
+    """The network namespace's UDP counters (/proc/net/snmp): RcvbufErrors / SndbufErrors say whether a
+    datagram of the run (LCM, the udp bus) was dropped for want of socket buffer."""
+    try:
+        with open("/proc/net/snmp") as f:
+            rows = [line.split()[1:] for line in f if line.startswith("Udp:")]
+        return {k: int(v) for k, v in zip(rows[0], rows[1])}
+    except (OSError, IndexError, ValueError):
+        return {}
 
 
 def sim_argv(a, scene: str, out_dir: str) -> list[str]:
@@ -144,7 +143,6 @@ def run(a) -> dict:
     if a.policy_cmd:  # another chunk source (an expert, the learned policy's node): its command line as given
         policy_argv = [sys.executable if w == "python" else w for w in shlex.split(a.policy_cmd)]
     left_policy_argv = policy + ["--arm", "left", "--tool", a.tool_left] + (["--realtime"] if a.realtime else [])
-    logger = shutil.which("lcm-logger") or os.path.join(os.path.dirname(sys.executable), "lcm-logger")
     t0 = time.monotonic()
     status = {"ok": True, "failed": None, "reason": ""}
     try:
@@ -152,10 +150,11 @@ def run(a) -> dict:
         if a.arms == "both":
             procs.append(Proc("policy-left", left_policy_argv, out, env))
             wait_for_line(procs[-1], "listening on", 20.0)
-        all_log = os.path.join(out, "all.lcmlog")
-        procs.append(Proc("lcm-logger", [logger, f"--lcm-url={LCM_URL}", "-f", "-q", all_log], out, env))
-        # Recordings convert this log (host_policy.data.record checks that it holds every period they need).
-        wait_for_file(procs[-1], all_log, 20.0)
+        # Every channel into all.lcmlog (taohil.lcm_record: lcm-logger discards messages when it falls behind);
+        # recordings convert this log, and host_policy.data.record checks that it holds every period they need.
+        procs.append(Proc("lcm-record", [sys.executable, "-m", "taohil.lcm_record", os.path.join(out, "all.lcmlog")],
+                          out, env))
+        wait_for_line(procs[-1], "recording every channel", 20.0)
         wait_for_line(procs[0], "listening on", 20.0)  # the firmware's first state asks the policy for a chunk
         procs.append(Proc("firmware", firmware_argv(a, out), out, env))
         time.sleep(0.3)  # lockstep: the firmware must be listening before the emulator's first SYNC
@@ -195,6 +194,7 @@ def run(a) -> dict:
         order = sorted(procs, key=lambda p: 0 if p.name == "firmware" else 1)
         codes = {p.name: p.stop() for p in order}
     status["exit_codes"] = codes
+    status["udp"] = udp_counters()
     status["wall_s"] = round(time.monotonic() - t0, 2)
     if status["ok"] and codes.get("firmware") not in (0, None):
         status.update(ok=False, failed="firmware", reason=f"firmware exited {codes['firmware']}")

@@ -98,7 +98,7 @@ def test_two_lockstep_runs_with_the_same_seed_give_identical_logs(lockstep):
 
 def test_the_batched_telemetry_carries_every_cycle_once_in_order_and_the_network_saw_the_log(lockstep):
     """TAO_TELEMETRY_RIGHT goes out in batches (--telemetry-batch, default 10): the samples of the firmware's
-    log must be every cycle of the episode exactly once, in order, with seq +1 per sample; and what lcm-logger
+    log must be every cycle of the episode exactly once, in order, with seq +1 per sample; and what the LCM recorder
     received over LCM must be the same messages."""
     import lcm
     from tao import telemetry_batch_t

@@ -78,7 +78,7 @@ def test_a_dead_emulator_faults_the_firmware_on_bus_silence_within_the_bound(tmp
     timeout_cycles = round(config()["common"]["safety"]["feedback_timeout_s"] / dt)
     assert faults[0].cycle - last_sync <= timeout_cycles + 1
     # Bound in wall time: the SYNC timeout (250 ms, the firmware's default) + those cycles on the 1 kHz fallback
-    # clock; 0.5 s more allows for this shared 2-core machine's scheduling. Measured with lcm-logger's receive
+    # clock; 0.5 s more allows for this shared 2-core machine's scheduling. Measured with the LCM recorder's receive
     # times of the firmware's messages.
     stamps = {}
     for ev in lcm.EventLog(os.path.join(str(tmp_path), "all.lcmlog"), "r"):
