@@ -6,7 +6,7 @@ Front end: tools/make_demos.py (`make demos`).
     tools/make_demos.py --address auto                    episodes on a running Ray cluster
 
 Each episode is one HIL run (taohil.episode: emulator, firmware, the task's expert as the chunk source,
-lcm-logger) in a network namespace of its own, run as a Ray task by taohil.pool, converted by
+the LCM recorder) in a network namespace of its own, run as a Ray task by taohil.pool, converted by
 host_policy.data.record into frames, and cached under <out>/cache/<task>/<variant>/<seed>/ (an interrupted
 run resumes; --fresh records everything again). Then, per task, in seed order:
     <out>/<task>/                    the LeRobot dataset (meta/tao_episodes.jsonl: seed, outcome, failed flag);

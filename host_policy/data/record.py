@@ -5,7 +5,7 @@ on the 1 kHz path waits for a recorder):
 
 - during the run (taohil.episode): the firmware writes ``firmware.lcmlog`` itself (every 30 Hz state, every
   1 kHz telemetry sample, every chunk it accepted and the cycle it took effect; nothing is lost there: the
-  firmware counts ``out_dropped``), and ``lcm-logger`` in the same network namespace writes ``all.lcmlog``
+  firmware counts ``out_dropped``), and ``taohil.lcm_record`` in the same network namespace writes ``all.lcmlog``
   (every channel: the emulator's TAO_SIM_TRUTH and TAO_SIM_EPISODE, the cameras' TAO_CAMERA_*);
 - after it, :func:`episode_from_logs` builds one frame per 30 Hz state (cycle k with k % 33 == 0, from the
   first state to the last one the emulator ran) and refuses a recording that has a gap anywhere
@@ -389,6 +389,33 @@ def features(cameras: dict[str, tuple[int, int]]) -> dict:
     return feats
 
 
+def _embed_images_batched(dataset):
+    """lerobot 0.4.4's embed_images maps datasets' embed_table_storage over an episode row by row (~15 ms a
+    frame here, most of a dataset's write time, even without image columns: the videos are separate files).
+    The same function over whole batches gives the same table; without image/audio columns (ours: the cameras
+    are video features) it is the identity and is skipped, so the parquet's schema metadata lacks the
+    fingerprint datasets records for a map (checked: equal tables, the same bytes from run to run)."""
+    import datasets
+    from datasets.table import embed_table_storage
+
+    stored = tuple(getattr(datasets, n) for n in ("Image", "Audio", "Video", "Pdf") if hasattr(datasets, n))
+
+    def embeds(ft) -> bool:
+        if isinstance(ft, stored):
+            return True
+        if isinstance(ft, dict):
+            return any(embeds(v) for v in ft.values())
+        if isinstance(ft, (list, tuple)):
+            return any(embeds(v) for v in ft)
+        inner = getattr(ft, "feature", None)
+        return inner is not None and embeds(inner)
+
+    if not embeds(dataset.features):
+        return dataset
+    fmt = dataset.format
+    return dataset.with_format("arrow").map(embed_table_storage, batched=True).with_format(**fmt)
+
+
 def write_dataset(root: str, repo_id: str, episodes, progress=None) -> int:
     """Write `episodes` (an iterable of Episode, in this order; consumed one at a time) as a LeRobot dataset at
     `root`, replacing what is there once it is complete. Returns the number of episodes. Deterministic: the same
@@ -396,7 +423,10 @@ def write_dataset(root: str, repo_id: str, episodes, progress=None) -> int:
     strings, i.e. by the interpreter's hash seed)."""
     import itertools
 
+    import lerobot.datasets.lerobot_dataset as lerobot_dataset
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
+    lerobot_dataset.embed_images = _embed_images_batched  # the name save_episode calls (see the function)
 
     it = iter(episodes)
     first = next(it, None)
