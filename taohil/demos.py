@@ -253,13 +253,23 @@ def make_demos(tasks: list[str], episodes: int, out: str, *, first_seed: int = 0
         shutil.rmtree(cache, ignore_errors=True)
     t0 = time.monotonic()
     fn = record_episode_keep_logs if keep_logs else record_episode
-    recs = pool.run(specs, fn, cache, workers=workers, address=address, progress="demos" if progress else None)
-    t_record = time.monotonic() - t0
-    rows = [assemble(out, cache, t, variant, [r for r in recs if r["params"]["task"] == t]) for t in tasks]
+    # Each task's dataset is written as soon as its last episode is in, while the others are still recorded.
+    by_task: dict[str, list] = {t: [] for t in tasks}
+    rows: dict[str, dict] = {}
+
+    def on_record(rec: dict) -> None:
+        t = rec["params"]["task"]
+        by_task[t].append(rec)
+        if len(by_task[t]) == episodes:
+            rows[t] = assemble(out, cache, t, variant, by_task[t])
+
+    recs = pool.run(specs, fn, cache, workers=workers, address=address, on_record=on_record,
+                    progress="demos" if progress else None)
+    rows = [rows[t] for t in tasks]
     wall = time.monotonic() - t0
     how = f"Ray cluster {address}" if address else ("in-process" if workers == 0 else
                                                     f"local Ray, {workers or os.cpu_count()} workers")
-    summary = {"tasks": rows, "wall_s": round(wall, 1), "record_s": round(t_record, 1), "workers": how,
+    summary = {"tasks": rows, "wall_s": round(wall, 1), "workers": how,
                "episodes_per_task": episodes, "first_seed": first_seed, "variant": variant, "out": out,
                "errors": {r["key"]: r["error"] for r in recs if not r["ok"]}}
     with open(os.path.join(out, "summary.json"), "w") as f:
@@ -296,8 +306,7 @@ def main(argv=None) -> int:
                    address=a.address,
                    fresh=a.fresh, keep_logs=a.keep_logs)
     print_summary(s["tasks"])
-    print(f"{sum(r['episodes'] for r in s['tasks'])} episodes in {s['wall_s']} s wall ({s['workers']}); "
-          f"recording {s['record_s']} s")
+    print(f"{sum(r['episodes'] for r in s['tasks'])} episodes in {s['wall_s']} s wall ({s['workers']})")
     for r in s["tasks"]:
         if "dataset" in r:
             print(f"dataset: {r['dataset']}   contact sheet: {r['contact_sheet']}")

@@ -103,7 +103,8 @@ def run(specs: list[Spec], fn: Callable[[dict, str], dict], cache: str, *, worke
 
     workers: local Ray with this many logical CPUs (default: os.cpu_count()); 0 runs them one by one in this
     process, without Ray. address: a Ray cluster to join instead (``"auto"``, ``"ray://host:10001"``).
-    on_record(record) is called in the driver as each episode completes (cached ones first).
+    on_record(record) is called in the driver as each episode completes (cached ones first); the workers go on
+    meanwhile, so it may do real work (taohil.demos writes a task's dataset as soon as its last episode is in).
     """
     keys = [s.key for s in specs]
     if len(set(keys)) != len(keys):
@@ -121,9 +122,10 @@ def run(specs: list[Spec], fn: Callable[[dict, str], dict], cache: str, *, worke
     if progress:
         from tqdm import tqdm
         bar = tqdm(total=len(specs), initial=len(records), desc=progress, unit="ep", dynamic_ncols=True)
-    for k in keys:
-        if k in records and on_record:
-            on_record(records[k])
+    def report_cached() -> None:
+        for k in keys:
+            if k in records and on_record:
+                on_record(records[k])
 
     def done(rec: dict) -> None:
         _write_record(cache, rec)
@@ -134,14 +136,16 @@ def run(specs: list[Spec], fn: Callable[[dict, str], dict], cache: str, *, worke
             bar.update(1)
 
     try:
-        if todo and workers == 0 and not address:
+        if not todo or (workers == 0 and not address):
+            report_cached()
             for s in todo:
                 done(run_one(fn, s, cache, retries))
-        elif todo:
+        else:
             ray, owner = _init_ray(address, workers or os.cpu_count() or 1)
             try:
                 remote = ray.remote(num_cpus=cpus_per_episode, max_retries=0)(run_one)
                 pending = {remote.remote(fn, s, cache, retries): s for s in todo}
+                report_cached()  # while the workers start on the rest
                 while pending:
                     ready, _ = ray.wait(list(pending), num_returns=1)
                     for ref in ready:

@@ -45,8 +45,10 @@ import shutil
 
 import numpy as np
 
-# lerobot would look its datasets up on the Hugging Face hub; these are local files only.
+# lerobot would look its datasets up on the Hugging Face hub; these are local files only. SVT-AV1 (the video
+# encoder) logs its configuration at info level for every video: errors only.
 os.environ.setdefault("HF_HUB_OFFLINE", "1")
+os.environ.setdefault("SVT_LOG", "1")
 
 FPS = 30
 STATE_EVERY = 33            # the firmware's state period [cycles] (CONTRACTS §1)
@@ -136,8 +138,10 @@ class Episode:
         return len(self.frames["observation.cycle"])
 
     def save(self, path: str) -> None:
-        """Into one .npz (the pool's cache of a converted episode) + its meta as JSON beside it."""
-        np.savez(path, wrench_1khz=self.wrench_1khz, **{k.replace(".", "__"): v for k, v in self.frames.items()})
+        """Into one .npz (the pool's cache of a converted episode; compressed: 96x96 images of three cameras are
+        ~40 MB an episode raw) + its meta as JSON beside it."""
+        np.savez_compressed(path, wrench_1khz=self.wrench_1khz,
+                            **{k.replace(".", "__"): v for k, v in self.frames.items()})
         with open(path + ".json", "w") as f:
             json.dump(self.meta, f, indent=1, sort_keys=True)
 
@@ -420,13 +424,16 @@ def write_dataset(root: str, repo_id: str, episodes, progress=None) -> int:
     """Write `episodes` (an iterable of Episode, in this order; consumed one at a time) as a LeRobot dataset at
     `root`, replacing what is there once it is complete. Returns the number of episodes. Deterministic: the same
     episodes give the same bytes (meta/stats.json is rewritten with sorted keys: lerobot orders it by a set of
-    strings, i.e. by the interpreter's hash seed)."""
+    strings, i.e. by the interpreter's hash seed). Camera frames go straight to lerobot's streaming encoder
+    threads (SVT-AV1, its defaults), not through a PNG per frame: a third of the wall time, the same CPU."""
     import itertools
 
+    import datasets
     import lerobot.datasets.lerobot_dataset as lerobot_dataset
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
     lerobot_dataset.embed_images = _embed_images_batched  # the name save_episode calls (see the function)
+    datasets.disable_progress_bars()  # one "Map" bar per episode otherwise
 
     it = iter(episodes)
     first = next(it, None)
@@ -438,7 +445,7 @@ def write_dataset(root: str, repo_id: str, episodes, progress=None) -> int:
     tmp = f"{root}.partial"
     shutil.rmtree(tmp, ignore_errors=True)
     ds = LeRobotDataset.create(repo_id, fps=FPS, features=feats, root=tmp, robot_type="agibot_g1_arm",
-                               use_videos=bool(cams))
+                               use_videos=bool(cams), streaming_encoding=True)
     lines = []
     os.makedirs(os.path.join(tmp, WRENCH_DIR))
     e_idx = -1
@@ -464,6 +471,18 @@ def write_dataset(root: str, repo_id: str, episodes, progress=None) -> int:
         shutil.rmtree(root)
     os.replace(tmp, root)
     return e_idx + 1
+
+
+def file_digests(root: str) -> dict:
+    """SHA-256 of every file of a dataset, by path relative to its root: two generations compare equal."""
+    import hashlib
+    out = {}
+    for folder, _, names in os.walk(root):
+        for name in names:
+            path = os.path.join(folder, name)
+            with open(path, "rb") as f:
+                out[os.path.relpath(path, root)] = hashlib.sha256(f.read()).hexdigest()
+    return out
 
 
 def read_episodes(root: str) -> list[dict]:

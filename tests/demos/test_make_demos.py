@@ -3,7 +3,6 @@ through emulator, CAN bus, firmware and LCM into a LeRobot dataset; twice (Ray w
 its own network namespace, and in-process one after the other), plus one deliberately wrong expert.
 
 The run logs of the in-process generation are kept: the tests check the dataset against them."""
-import hashlib
 import os
 
 import lcm
@@ -48,15 +47,6 @@ def run_dir(gen, seed):
     return os.path.join(gen["inline"]["out"], "cache", TASK, "id", f"{seed:06d}", "run")
 
 
-def files(r):
-    out = {}
-    for dp, _, fn in os.walk(r):
-        for f in fn:
-            p = os.path.join(dp, f)
-            out[os.path.relpath(p, r)] = hashlib.sha256(open(p, "rb").read()).hexdigest()
-    return out
-
-
 @pytest.fixture(scope="module")
 def ds(gen):
     return record.load(root(gen))
@@ -80,7 +70,7 @@ def raw_log(gen, seed):
 
 # ----------------------------------------------------------------------------------------------- the tests
 def test_two_generations_with_the_same_seeds_are_byte_identical_ray_or_not(gen):
-    a, b = files(root(gen, "ray")), files(root(gen, "inline"))
+    a, b = record.file_digests(root(gen, "ray")), record.file_digests(root(gen, "inline"))
     assert a == b, sorted(k for k in set(a) | set(b) if a.get(k) != b.get(k))
 
 

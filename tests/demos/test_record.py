@@ -1,6 +1,5 @@
 """host_policy.data.record on synthetic inputs: the contact label from truth samples, the force-critical rule, and
 the LeRobot writer (video features included) loaded back and byte-identical across interpreters."""
-import hashlib
 import os
 import subprocess
 import sys
@@ -127,15 +126,6 @@ def synthetic_episode(seed, n=40, cams=("head", "wrist_right")):
     return record.Episode(frames, w, meta)
 
 
-def digest(root):
-    h = {}
-    for dp, _, fn in os.walk(root):
-        for f in fn:
-            p = os.path.join(dp, f)
-            h[os.path.relpath(p, root)] = hashlib.sha256(open(p, "rb").read()).hexdigest()
-    return h
-
-
 WRITE = """
 import sys
 from host_policy.data import record
@@ -186,7 +176,7 @@ def test_failed_episodes_are_kept_flagged_and_filtered(written):
 
 
 def test_two_writes_in_two_interpreters_are_byte_identical_videos_included(written):
-    a, b = digest(written[0]), digest(written[1])
+    a, b = record.file_digests(written[0]), record.file_digests(written[1])
     assert any(k.endswith(".mp4") for k in a)
     assert a == b, {k for k in a if a[k] != b.get(k)}
 
