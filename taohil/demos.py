@@ -18,15 +18,15 @@ Seeds come from taohil.seeds.DEMO (evaluation draws from the disjoint EVAL range
 from __future__ import annotations
 
 import argparse
+import glob
 import json
 import os
-import shlex
 import shutil
 import sys
 import time
 import tomllib
 
-from . import pool, seeds
+from . import episode, pool, seeds
 from .env import ROOT, build_dir, ensure_netns
 
 CONFIG = os.path.join(ROOT, "config", "demos.toml")
@@ -36,69 +36,106 @@ DEFAULT_OUT = os.path.join(ROOT, "out", "demos")
 # outcome costs this much wall time at its end).
 CHUNK_WAIT_MS = 20000
 SYNC_TIMEOUT_MS = 1000
+ENTRY_KEYS = ("task", "scene", "instruction", "policy", "policy_args", "runner_args", "contact", "cameras",
+              "truth_every", "timeout_s", "duration_s", "force_critical")
+
+
+def task_scenes() -> dict[str, str]:
+    """Every task that has a scene: the [task] name of each sim_ode/scenes/tasks/*.toml -> its path (relative to
+    the repository). The tasks of other engineers (peel, cut, blind_box) join by adding their scene."""
+    out = {}
+    for path in sorted(glob.glob(os.path.join(episode.TASK_SCENES, "*.toml"))):
+        name = episode.scene_task(path).get("name")
+        if name:
+            out[name] = os.path.relpath(path, ROOT)
+    return out
 
 
 def load_config(path: str = CONFIG) -> dict:
+    """config/demos.toml with its entries completed: one entry per task scene (task_scenes()), plus the tables
+    [tasks.NAME] add or override (an entry may name another task's scene, e.g. a deliberately wrong expert)."""
     with open(path, "rb") as f:
         cfg = tomllib.load(f)
-    if "tasks" not in cfg or not cfg["tasks"]:
-        raise ValueError(f"{path}: no [tasks.NAME] tables")
     d = cfg.get("defaults", {})
-    for name, t in cfg["tasks"].items():
-        missing = [k for k in ("scene", "instruction", "expert", "contact") if k not in t]
-        if missing:
-            raise ValueError(f"{path}: [tasks.{name}] lacks {missing}")
-        for k in ("cameras", "sim_args", "runner_args", "truth_every", "timeout_s"):
+    scenes = task_scenes()
+    tables = cfg.get("tasks", {})
+    entries = {}
+    for name in list(scenes) + [n for n in tables if n not in scenes]:
+        t = dict(tables.get(name, {}))
+        unknown = set(t) - set(ENTRY_KEYS)
+        if unknown:
+            raise ValueError(f"{path}: [tasks.{name}] has unknown keys {sorted(unknown)} (known: {ENTRY_KEYS})")
+        t.setdefault("task", name)
+        if "scene" not in t:
+            if t["task"] not in scenes:
+                raise ValueError(f"{path}: [tasks.{name}]: task {t['task']!r} has no scene in "
+                                 f"{os.path.relpath(episode.TASK_SCENES, ROOT)} (tasks with one: {sorted(scenes)})")
+            t["scene"] = scenes[t["task"]]
+        t.setdefault("instruction", episode.scene_task(os.path.join(ROOT, t["scene"])).get("instruction", ""))
+        for k in ("policy", "policy_args", "runner_args", "contact", "cameras", "truth_every", "timeout_s",
+                  "duration_s", "force_critical"):
             t.setdefault(k, d.get(k))
-        t.setdefault("criterion", "sim_success")
+        entries[name] = t
+    cfg["tasks"] = entries
     return cfg
+
+
+def default_tasks(cfg: dict) -> list[str]:
+    """[defaults] tasks, or every task that has a scene."""
+    return list(cfg.get("defaults", {}).get("tasks") or task_scenes())
 
 
 def _fill(words: list, **kw) -> list[str]:
     return [str(w).format(**kw) for w in words]
 
 
-def episode_params(task: str, t: dict, variant: str, seed: int) -> dict:
+def episode_params(name: str, t: dict, variant: str, seed: int) -> dict:
     """Everything that decides one episode (the pool's spec params; a change re-records it)."""
-    kw = {"seed": seed, "variant": variant, "task": task, "python": "python"}
-    return {"task": task, "variant": variant, "seed": seed, "scene": t["scene"], "instruction": t["instruction"],
-            "expert": _fill(t["expert"], **kw), "runner_args": _fill(t["runner_args"] or [], **kw),
-            "sim_args": _fill(t["sim_args"] or [], **kw), "contact": t["contact"], "criterion": t["criterion"],
-            "cameras": list(t["cameras"] or []), "truth_every": int(t["truth_every"]),
-            "duration_s": t.get("duration_s"), "timeout_s": float(t["timeout_s"]),
-            "force_critical": dict(t.get("force_critical", {}))}
+    kw = {"seed": seed, "variant": variant, "task": t["task"]}
+    return {"task": t["task"], "entry": name, "variant": variant, "seed": seed, "scene": t["scene"],
+            "instruction": t["instruction"], "policy": t["policy"] or "",
+            "policy_args": _fill(t["policy_args"] or [], **kw), "runner_args": _fill(t["runner_args"] or [], **kw),
+            "contact": t["contact"] or "field:task_contact", "cameras": list(t["cameras"] or []),
+            "truth_every": int(t["truth_every"] or episode.STATE_EVERY), "duration_s": t["duration_s"],
+            "timeout_s": float(t["timeout_s"] or 600), "force_critical": dict(t["force_critical"] or {})}
 
 
 def episode_specs(cfg: dict, tasks: list[str], n: int, first_seed: int = 0, variant: str = "id") -> list[pool.Spec]:
     unknown = [t for t in tasks if t not in cfg["tasks"]]
     if unknown:
-        raise ValueError(f"unknown tasks {unknown}; config/demos.toml has {sorted(cfg['tasks'])}")
-    return [pool.Spec(f"{task}/{variant}/{seed:06d}", episode_params(task, cfg["tasks"][task], variant, seed))
-            for task in tasks for seed in seeds.seeds(seeds.DEMO, n, first_seed)]
+        raise ValueError(f"unknown tasks {unknown}; there are {sorted(cfg['tasks'])} (scenes + config/demos.toml)")
+    return [pool.Spec(f"{name}/{variant}/{seed:06d}", episode_params(name, cfg["tasks"][name], variant, seed))
+            for name in tasks for seed in seeds.seeds(seeds.DEMO, n, first_seed)]
 
 
 def record_config(p: dict):
     from host_policy.data.record import ForceCriticalRule, RecordConfig
     return RecordConfig(task=p["task"], variant=p["variant"], seed=p["seed"], instruction=p["instruction"],
-                        contact=p["contact"], criterion=p["criterion"], cameras=tuple(p["cameras"]),
-                        truth_every=p["truth_every"], force_critical=ForceCriticalRule(**p["force_critical"]))
+                        contact=p["contact"], cameras=tuple(p["cameras"]), truth_every=p["truth_every"],
+                        force_critical=ForceCriticalRule(**p["force_critical"]))
+
+
+def runner_args(p: dict) -> list[str]:
+    """The episode runner's command line (taohil.episode) of one episode: the task's scene, variant and seed,
+    its expert (the runner's default for the task, or `policy`), the cameras."""
+    # Lockstep's wall-clock watchdogs far beyond any scheduling stall of a loaded machine: a recording must be a
+    # function of its seed (record.lockstep_broken refuses one where a watchdog fired anyway).
+    args = ["--scene", os.path.join(ROOT, p["scene"]), "--variant", p["variant"], "--seed", str(p["seed"]),
+            "--cameras", ",".join(p["cameras"]) or "off", "--truth-every", str(p["truth_every"]), "--no-plots",
+            "--timeout", str(p["timeout_s"]), "--chunk-wait-ms", str(CHUNK_WAIT_MS),
+            f"--firmware-arg=--sync-timeout-ms={SYNC_TIMEOUT_MS}"]
+    args += ["--policy", p["policy"]] if p["policy"] else []
+    args += [f"--policy-arg={a}" for a in p["policy_args"]]
+    args += ["--duration", str(p["duration_s"])] if p["duration_s"] else []
+    return args + p["runner_args"]
 
 
 def record_episode(p: dict, workdir: str, keep_logs: bool = False) -> dict:
     """The pool's episode function: one HIL run in its own network namespace, converted into workdir/episode.npz."""
     from host_policy.data import record
-    from .episode import run_isolated
 
     run_dir = os.path.join(workdir, "run")
-    # Lockstep's wall-clock watchdogs far beyond any scheduling stall of a loaded machine: a recording must be a
-    # function of its seed (record.lockstep_broken refuses one where a watchdog fired anyway).
-    args = ["--scene", os.path.join(ROOT, p["scene"]), "--seed", str(p["seed"]), "--policy-cmd",
-            shlex.join(p["expert"]), "--truth-every", str(p["truth_every"]), "--no-plots",
-            "--timeout", str(p["timeout_s"]), "--chunk-wait-ms", str(CHUNK_WAIT_MS),
-            f"--firmware-arg=--sync-timeout-ms={SYNC_TIMEOUT_MS}"]
-    args += ["--duration", str(p["duration_s"])] if p["duration_s"] else []
-    args += [f"--sim-arg={a}" for a in p["sim_args"]] + p["runner_args"]
-    summary = run_isolated(args, run_dir, timeout_s=p["timeout_s"] + 60)
+    summary = episode.run_isolated(runner_args(p), run_dir, timeout_s=p["timeout_s"] + 60)
     st = summary["status"]
     if not st["ok"]:
         raise RuntimeError(f"the episode did not run through: {st['reason']}\n{st.get('tail', '')}")
@@ -111,6 +148,7 @@ def record_episode(p: dict, workdir: str, keep_logs: bool = False) -> dict:
     m = ep.meta
     return {k: m[k] for k in ("task", "variant", "seed", "success", "failed", "frames", "contact_fraction",
                               "force_critical_fraction", "expert")} | {"reason": m["outcome"]["reason"],
+                                                                      "code": m["outcome"]["code"],
                                                                       "episode_wall_s": st["wall_s"]}
 
 
@@ -258,7 +296,7 @@ def make_demos(tasks: list[str], episodes: int, out: str, *, first_seed: int = 0
     rows: dict[str, dict] = {}
 
     def on_record(rec: dict) -> None:
-        t = rec["params"]["task"]
+        t = rec["params"]["entry"]
         by_task[t].append(rec)
         if len(by_task[t]) == episodes:
             rows[t] = assemble(out, cache, t, variant, by_task[t])
@@ -284,8 +322,8 @@ def main(argv=None) -> int:
     d = cfg.get("defaults", {})
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
                                  formatter_class=argparse.RawDescriptionHelpFormatter, epilog=__doc__)
-    ap.add_argument("--tasks", nargs="+", default=d.get("tasks", sorted(cfg["tasks"])),
-                    help=f"tasks of config/demos.toml (default: {' '.join(d.get('tasks', []))}; all: {' '.join(cfg['tasks'])})")
+    ap.add_argument("--tasks", nargs="+", default=default_tasks(cfg),
+                    help=f"tasks (default: {' '.join(default_tasks(cfg))}; all: {' '.join(cfg['tasks'])})")
     ap.add_argument("--episodes", type=int, default=d.get("episodes", 50), help="ID episodes per task")
     ap.add_argument("--first-seed", type=int, default=0, help="index of the first seed in the demo range")
     ap.add_argument("--variant", default="id", help="the tasks' condition (id, ood: needs runner_args that pass it on)")

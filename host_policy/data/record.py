@@ -25,10 +25,14 @@ observation.cycle x 1 ms, not its timestamp (1 % apart).
 
 Contact label c_t (emulator truth, allowed in labels, never in observations): 1 when the task-relevant pair
 touched in any truth sample of the frame's period (c - 33, c]; the emulator publishes truth every
-``truth_every`` cycles (a divisor of 33: 11 gives three samples per frame). The pair comes from the task's
-``contact`` setting: ``"object:NAME"`` = sim_object_t.robot_contact of that scene object (today's scenes), or
-``"field:NAME"`` = a boolean field of sim_truth_t (the task-relevant flag the tasks add, CONTRACTS §3).
-Frame 0 shows the state before the first period: c_0 = 0.
+``truth_every`` cycles (a divisor of 33; a task's runs publish it on the states' cycles, 33, so c_t is the
+truth of the frame's own cycle). The pair comes from the task's ``contact`` setting: ``"field:task_contact"``
+= the task's own flag in sim_truth_t (CONTRACTS §3: pad on the pump head, eraser on the board, ...; the
+default), or ``"object:NAME"`` = sim_object_t.robot_contact of that scene object. Frame 0 shows the state
+before the first period: c_0 = 0.
+
+Expert success (the episode's ``success``; ``failed`` = not success): the emulator's final task outcome is a
+success (its END event's status, tao.sim_episode_t), no robot FAULT event, and the firmware never faulted.
 
 Force-critical flag (the segments force-attentive modality dropout masks, paper eq. 8): see
 :class:`ForceCriticalRule` (contact onsets and load changes, from c_t and the recorded wrench only).
@@ -118,11 +122,10 @@ class RecordConfig:
     task: str
     variant: str
     seed: int
-    instruction: str
-    contact: str                        # "object:NAME" or "field:NAME"
-    criterion: str = "sim_success"      # "sim_success": a SUCCESS event and no FAILURE/FAULT; "no_failure"
+    instruction: str = ""                # "" = the scene's (the START event's)
+    contact: str = "field:task_contact"  # "field:NAME" or "object:NAME"
     cameras: tuple = ()                 # camera names (TAO_CAMERA_<NAME>); () = no image features
-    truth_every: int = 11
+    truth_every: int = STATE_EVERY
     arm: str = "RIGHT"
     force_critical: ForceCriticalRule = ForceCriticalRule()
 
@@ -172,19 +175,19 @@ def _fields(msg) -> dict:
 EPISODE_KINDS = {0: "START", 1: "SUCCESS", 2: "FAILURE", 3: "FAULT", 4: "END"}
 
 
-def outcome(events: list, criterion: str) -> tuple[bool, dict]:
-    """(success, the outcome record) from the emulator's TAO_SIM_EPISODE events."""
-    ev = [dict(_fields(e), kind=EPISODE_KINDS.get(e.kind, str(e.kind))) for e in events]
-    kinds = {e["kind"] for e in ev}
-    bad = bool(kinds & {"FAILURE", "FAULT"})
-    if criterion == "sim_success":
-        ok = "SUCCESS" in kinds and not bad
-    elif criterion == "no_failure":
-        ok = not bad
-    else:
-        raise ValueError(f"unknown success criterion {criterion!r} (sim_success, no_failure)")
-    reasons = [e["reason"] for e in ev if e["kind"] in ("SUCCESS", "FAILURE", "FAULT")]
-    return ok, {"criterion": criterion, "events": ev, "reason": "; ".join(reasons) or (ev[-1]["reason"] if ev else "")}
+def outcome(events: list, contact: np.ndarray) -> tuple[bool, dict]:
+    """(success, the outcome record) from the emulator's TAO_SIM_EPISODE events (the module doc's rule); the
+    record is taohil.episode.task_outcome's (summary.json's ``outcome``) plus every event."""
+    from taohil.episode import task_outcome
+    out = task_outcome(events, list(contact))
+    if out is None:
+        raise RecordingIncomplete("the emulator ran no task (TAO_SIM_EPISODE START without a task name): "
+                                  "demonstrations record the tasks of sim_ode/scenes/tasks")
+    out["events"] = [dict(_fields(e), kind=EPISODE_KINDS.get(e.kind, str(e.kind))) for e in events]
+    ok = out["success"] and out["ended"] and not out["faults"]
+    if out["faults"]:
+        out["reason"] = "; ".join([out["reason"]] * bool(out["reason"]) + out["faults"])
+    return ok, out
 
 
 def contact_from_truth(truths: list, spec: str) -> np.ndarray:
@@ -360,12 +363,13 @@ def episode_from_logs(run_dir: str, cfg: RecordConfig) -> Episode:
     last = int(cycles[-1])
     w1k = np.zeros(last + 1, dtype=[("cycle", np.int64), ("wrench", np.float32, (6,))])
     w1k["cycle"], w1k["wrench"] = tel.cycle[:last + 1], w_ext[:last + 1]
-    success, out = outcome(episode_events, cfg.criterion)
+    success, out = outcome(episode_events, flags)
     fw_fault = any(s.mode == 3 for s in states)  # event_t.MODE_FAULT: the firmware stopped the arm
     if fw_fault:
         success, out["reason"] = False, (out["reason"] + "; " if out["reason"] else "") + "firmware fault"
     out["firmware_fault"] = fw_fault
-    meta = {"task": cfg.task, "variant": cfg.variant, "seed": cfg.seed, "instruction": cfg.instruction,
+    meta = {"task": cfg.task, "variant": cfg.variant, "seed": cfg.seed,
+            "instruction": cfg.instruction or out["instruction"],
             "expert": chunks[0].model_id if chunks else "", "success": success, "failed": not success,
             "outcome": out, "frames": n, "cycles": [0, last], "contact_fraction": float(contact.mean()),
             "force_critical_fraction": float(critical.mean()), "cameras": list(cfg.cameras),

@@ -66,6 +66,11 @@ class Script:
         return dataclasses.replace(self, **{f: getattr(self, f) * rng.uniform(1.0 - w, 1.0 + w)
                                             for fields, w in self.VARIATION for f in fields})
 
+    def scaled(self, k: float) -> "Script":
+        """The same script with every duration multiplied by k (k < 1: a short episode, e.g. a test fixture)."""
+        times = ("t_free", "t_descend", "gate_lead", "t_ramp", "t_hold1", "t_hold2", "t_back1", "t_back2")
+        return dataclasses.replace(self, **{f: getattr(self, f) * k for f in times})
+
     # Derived phase boundaries (seconds since the first state).
     def times(self):
         t_touch = self.t_free + self.t_descend * 0.9  # the descent reaches the surface at ~90 % (3 mm of 33)
@@ -160,6 +165,8 @@ def main(argv=None) -> int:
     ap.add_argument("--f2", type=float, default=Script.f2, help="second press force [N]")
     ap.add_argument("--seed", type=int, default=None,
                     help="vary forces (+-10 %%) and phase durations (+-20 %%) from this seed (default: the fixed script)")
+    ap.add_argument("--time-scale", type=float, default=1.0,
+                    help="multiply every phase duration by this (a short episode; default 1 = as written)")
     ap.add_argument("--realtime", action="store_true", help="own 5 Hz clock (else: answer lockstep chunk requests)")
     ap.add_argument("--duration", type=float, default=None, help="stop after this many wall seconds")
     ap.add_argument("--lcm", default=LCM_URL)
@@ -168,7 +175,9 @@ def main(argv=None) -> int:
     a = ap.parse_args(argv)
     arm = chunk_t.ARM_RIGHT if a.arm == "right" else chunk_t.ARM_LEFT
     script = Script(surface_z=a.surface_z, f1=a.f1, f2=a.f2)
-    pol = ScriptedPolicy(arm, a.tool, script if a.seed is None else script.varied(a.seed))
+    if a.seed is not None:
+        script = script.varied(a.seed)
+    pol = ScriptedPolicy(arm, a.tool, script if a.time_scale == 1.0 else script.scaled(a.time_scale))
     pol.die_at = a.die_at
     print(f"[scripted_policy] {a.arm} arm, tool {a.tool}, episode {pol.T['t_end']:.1f} s "
           f"({'real time' if a.realtime else 'lockstep requests'})", flush=True)

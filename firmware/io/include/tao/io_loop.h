@@ -1,4 +1,6 @@
 /* tao/io_loop.h — the firmware: per-arm core + bus, the 1 kHz cycle, lockstep and real-time drivers, replay.
+ * Sources: io_fw.c (options, start-up, shutdown), io_cycle.c (the cycle), io_drivers.c (lockstep, real time),
+ * io_publish.c (record, telemetry, state, events, stats); io_fw.h declares what they share.
  *
  * One cycle (fw_cycle), for every arm in core order:
  *   feedback of the bus -> rec_input (the input as recorded) -> tao_core_input_t (fw_input_from_rec: the SAME
@@ -65,12 +67,12 @@ typedef struct {
   io_late_hist_t late;              /* real time: wake-up lateness since start */
   io_rt_clock_t clock;
   fw_pending_chunk_t pend[IO_NARMS];
-  tao_chunk_t chunk_in[IO_NARMS];   /* the core's chunk, filled from the io_chunk_t on delivery */
   int32_t last_mode[IO_NARMS];
   uint32_t last_latched[IO_NARMS];
   int rezero_done[IO_NARMS];
   int have_feedback[IO_NARMS];      /* 1 once fresh feedback arrived (states are published from then on) */
   io_out_t last_request[IO_NARMS];  /* the state that asked for the chunk in wait (re-sent on retry) */
+  io_out_t msg;                     /* the message the loop thread is building (io_publish.c) */
   int64_t chunk_retries;            /* lockstep sync: requests re-sent because the chunk was late */
   int policy_alive;                 /* lockstep sync: 0 after a chunk wait timed out, until a chunk arrives */
   int64_t cycles_run;
@@ -89,9 +91,7 @@ int fw_run(fw_t *fw, volatile int *stop);
 void fw_shutdown(fw_t *fw, const char *why);
 
 /* The single place where the recorded input becomes the core's input (live and replay). */
-void fw_input_from_rec(const io_rec_input_t *r, int64_t t_us, const tao_chunk_t *chunk, tao_core_input_t *in);
-/* io_chunk_t (LCM side) -> the core's chunk. */
-void fw_chunk_to_core(const io_chunk_t *c, tao_chunk_t *out);
+void fw_input_from_rec(const io_rec_input_t *r, int64_t t_us, const tao_core_chunk_t *chunk, tao_core_input_t *in);
 /* Core mode -> CMD_MODE on the bus. */
 uint8_t fw_can_mode(int32_t core_mode);
 
