@@ -21,6 +21,7 @@ class Backbone(nn.Module, abc.ABC):
     """images [B, n_cams, C, H, W] in [0, 1], text [B, text_len] int64 -> z_vl [B, n_vl_tokens, d_model]."""
 
     n_tokens: int
+    n_image_tokens: int  # the first n_image_tokens of z_vl are visual (modality dropout masks those)
     d_model: int
 
     @abc.abstractmethod
@@ -31,7 +32,7 @@ class SmallVLBackbone(Backbone):
     def __init__(self, cfg: PolicyConfig):
         super().__init__()
         d = cfg.d_model
-        self.n_tokens, self.d_model = cfg.n_vl_tokens, d
+        self.n_tokens, self.n_image_tokens, self.d_model = cfg.n_vl_tokens, cfg.n_cams * cfg.tokens_per_cam, d
         self.conv1 = nn.Conv2d(cfg.img_c, cfg.conv1_ch, cfg.conv1_k, stride=cfg.conv1_k)
         self.conv2 = nn.Conv2d(cfg.conv1_ch, cfg.conv2_ch, cfg.conv2_k, stride=cfg.conv2_k)
         self.conv3 = nn.Conv2d(cfg.conv2_ch, d, cfg.conv3_k, stride=cfg.conv3_k)
@@ -51,10 +52,3 @@ class SmallVLBackbone(Backbone):
             z = layer(z)
         return self.ln_out(z)
 
-
-def tokenize(instruction: str, cfg: PolicyConfig) -> torch.Tensor:
-    """UTF-8 bytes of the instruction, truncated / zero-padded to text_len -> [text_len] int64."""
-    raw = list(instruction.encode("utf-8"))[: cfg.text_len]
-    if any(t >= cfg.vocab for t in raw):
-        raise ValueError(f"instruction has bytes >= vocab {cfg.vocab}")
-    return torch.tensor(raw + [0] * (cfg.text_len - len(raw)), dtype=torch.int64)

@@ -6,7 +6,8 @@ which network it holds and the C engine rebuilds the same shapes from it.
 
 Default sizes (chosen for these CPUs; measured by `host_policy/bench/bench_policy.py`):
   d_model 64, 4 heads, d_ff 256, 1 backbone layer, 4 DiT layers, chunk K = 16 frames (30 Hz frames, ~0.53 s),
-  force history H = 32 samples, 3 cameras 3x64x64 (the G1's head and two wrist cameras), 16 instruction bytes,
+  force history H = 32 samples, 3 cameras 3x64x64 (the G1's head and two wrist cameras), 32 instruction bytes,
+  action = 7 joint targets + the gripper, state = q, qd, gripper opening,
   N = 4 Euler flow steps (GR00T N1.5's default number of inference steps; the paper builds on GR00T N1.5,
   Sec. IV-A). One F-FiLM chunk is ~44 M multiply-adds (torch's FLOP counter, matmuls and convolutions).
 """
@@ -51,7 +52,7 @@ class PolicyConfig:
     conv2_k: int = 2
     conv3_k: int = 2  # conv3 maps to d_model channels (kernel = stride = conv3_k); each output pixel is a token
     vocab: int = 256  # instruction vocabulary: UTF-8 bytes
-    text_len: int = 16  # instruction length [tokens] (padded with 0 / truncated)
+    text_len: int = 32  # instruction length [tokens] (UTF-8 bytes, padded with 0 / truncated)
     # Widths shared by backbone, force encoders, fusion and DiT.
     d_model: int = 64  # token width
     n_heads: int = 4  # attention heads (d_model % n_heads == 0)
@@ -60,9 +61,9 @@ class PolicyConfig:
     dit_layers: int = 4  # DiT blocks
     # Outputs and inputs of the policy (paper eq. 3).
     chunk_k: int = 16  # K: frames per chunk (30 Hz frames)
-    act_dim: int = 7  # joint targets per frame [rad] (G1 arm joint1..7)
+    act_dim: int = 8  # per frame: joint targets [rad] (G1 arm joint1..7) + gripper opening target [m]
     wrench_dim: int = 6  # wrench per sample: force [N] x,y,z, torque [Nm] x,y,z
-    state_dim: int = 14  # robot state s_t: q [rad] (7) and qdot [rad/s] (7)
+    state_dim: int = 15  # robot state s_t: q [rad] (7), qdot [rad/s] (7), gripper opening [m] (1)
     hist_h: int = 32  # H: wrench history samples F_{t-H:t}
     hist_ch: int = 32  # channels of the 1D-CNN history encoder
     hist_k: int = 5  # kernel of both history convolutions (stride 2, no padding)

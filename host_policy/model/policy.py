@@ -38,22 +38,32 @@ class TaoForcePolicy(nn.Module):
         self.lambda_force, self.lambda_contact = lambda_force, lambda_contact  # paper eq. 8
         self.freeze_backbone()
 
-    def freeze_backbone(self) -> None:
-        """theta stays as pretrained: no gradients, and eval mode so nothing in it drifts."""
+    def freeze_backbone(self, frozen: bool = True) -> None:
+        """theta stays as pretrained: no gradients, and eval mode so nothing in it drifts. frozen=False: the base
+        policy's own training (stage 1), where the backbone is what is being learned."""
         for p in self.backbone.parameters():
-            p.requires_grad_(False)
+            p.requires_grad_(not frozen)
         self.backbone.eval()
 
     def train(self, mode: bool = True):
         super().train(mode)
-        self.backbone.eval()
+        self.backbone.eval()  # no dropout / batch statistics in it: eval and train mode compute the same
         return self
 
-    def encode(self, obs: dict) -> tuple[torch.Tensor, dict, torch.Tensor | None, torch.Tensor]:
-        """z_vl, the DiT's per-chunk preparation, the DePost extra token and the contact logit."""
-        z = self.backbone(obs["images"], obs["text"])
-        ctx, extra, contact_tokens = self.fusion(z, obs["wrench"], obs["wrench_hist"], obs["state"])
-        return z, self.dit.prepare(ctx, obs["state"]), extra, self.contact_head(contact_tokens)
+    def encode(self, obs: dict, keep: dict | None = None, z: torch.Tensor | None = None):
+        """z_vl, the DiT's per-chunk preparation, the DePost extra token and the contact logit.
+        keep: force-attentive modality dropout masks (training only), {"visual": [B, n_image_tokens],
+        "state": [B, state_dim]} of 0/1, multiplied into the image tokens of z_vl and into s_t (both where the
+        DiT and the force encoders read it). z: precomputed backbone tokens (the frozen backbone's cache)."""
+        if z is None:
+            z = self.backbone(obs["images"], obs["text"])
+        state = obs["state"]
+        if keep is not None:
+            n_img = self.backbone.n_image_tokens
+            z = torch.cat([z[:, :n_img] * keep["visual"][:, :, None], z[:, n_img:]], dim=1)
+            state = state * keep["state"]
+        ctx, extra, contact_tokens = self.fusion(z, obs["wrench"], obs["wrench_hist"], state)
+        return z, self.dit.prepare(ctx, state), extra, self.contact_head(contact_tokens)
 
     @torch.no_grad()
     def predict_chunk(self, obs: dict, seeds: int | Sequence[int]) -> dict:
@@ -64,34 +74,62 @@ class TaoForcePolicy(nn.Module):
         if len(seeds) != b:
             raise ValueError(f"{len(seeds)} seeds for a batch of {b}")
         noise = [chunk_noise(s, cfg.chunk_k, cfg.act_dim, cfg.wrench_dim) for s in seeds]
-        x_a = torch.from_numpy(np.stack([n[0] for n in noise]))
-        x_f = torch.from_numpy(np.stack([n[1] for n in noise]))
+        dev = obs["state"].device
+        x_a = torch.from_numpy(np.stack([n[0] for n in noise])).to(dev)
+        x_f = torch.from_numpy(np.stack([n[1] for n in noise])).to(dev)
         _, prep, extra, logit = self.encode(obs)
-        dt = torch.tensor(1.0 / cfg.flow_steps, dtype=torch.float32)
+        dt = torch.tensor(1.0 / cfg.flow_steps, dtype=torch.float32, device=dev)
         for i in range(cfg.flow_steps):
-            tau = torch.full((b,), i / cfg.flow_steps, dtype=torch.float32)
+            tau = torch.full((b,), i / cfg.flow_steps, dtype=torch.float32, device=dev)
             v_a, v_f = self.dit.velocity(x_a, x_f, tau, prep, extra)
             x_a, x_f = x_a + dt * v_a, x_f + dt * v_f
         return {"actions": x_a, "forces": x_f, "p_contact": torch.sigmoid(logit)}
 
-    def forward(self, batch: dict, generator: torch.Generator | None = None) -> tuple[torch.Tensor, dict]:
-        """Training loss (paper eqs. 5-8). batch = obs + actions [B,K,act_dim], forces [B,K,6] (raw F*),
-        contact [B] in {0, 1}. The force target is contact-causal: c_t F* (eq. 4)."""
-        cfg = self.cfg
+    def loss_terms(self, batch: dict, generator: torch.Generator | None = None, keep: dict | None = None,
+                   z: torch.Tensor | None = None) -> dict:
+        """Per-sample terms of the training objective (paper eqs. 5-8), each [B]: "act" (action flow matching,
+        eq. 5), "force" (force flow matching on the contact-causal target c_t F*, eqs. 4 and 6), "contact" (BCE,
+        eq. 7 before the mean) and the contact "logit". batch = obs + actions [B,K,act_dim], forces [B,K,6]
+        (raw F*), contact [B] in {0, 1}. tau ~ U[0, 1) and the noise come from `generator`."""
         b = batch["state"].shape[0]
-        _, prep, extra, logit = self.encode(batch)
+        dev = batch["state"].device
+        _, prep, extra, logit = self.encode(batch, keep, z)
+        c = batch["contact"].to(torch.float32)
         x1_a = batch["actions"]
-        x1_f = batch["contact"].to(torch.float32)[:, None, None] * batch["forces"]
-        tau = torch.rand(b, generator=generator)
-        n_a = torch.randn(x1_a.shape, generator=generator)
-        n_f = torch.randn(x1_f.shape, generator=generator)
+        x1_f = contact_causal_target(batch["forces"], c)
+        tau = _draw(torch.rand, (b,), generator, dev)
+        n_a, n_f = _draw(torch.randn, x1_a.shape, generator, dev), _draw(torch.randn, x1_f.shape, generator, dev)
         t = tau[:, None, None]
         v_a, v_f = self.dit.velocity((1 - t) * n_a + t * x1_a, (1 - t) * n_f + t * x1_f, tau, prep, extra)
-        l_act = F.mse_loss(v_a, x1_a - n_a)
-        l_force = F.mse_loss(v_f, x1_f - n_f)
-        l_contact = F.binary_cross_entropy_with_logits(logit, batch["contact"].to(torch.float32))
-        loss = l_act + self.lambda_force * l_force + self.lambda_contact * l_contact
-        return loss, {"act": l_act.item(), "force": l_force.item(), "contact": l_contact.item()}
+        return {"act": ((v_a - (x1_a - n_a)) ** 2).mean(dim=(1, 2)),
+                "force": ((v_f - (x1_f - n_f)) ** 2).mean(dim=(1, 2)),
+                "contact": F.binary_cross_entropy_with_logits(logit, c, reduction="none"),
+                "logit": logit}
+
+    def forward(self, batch: dict, generator: torch.Generator | None = None,
+                keep: dict | None = None, z: torch.Tensor | None = None) -> tuple[torch.Tensor, dict]:
+        """The composite loss L = L_act + lambda_force L_force + lambda_contact L_contact (eq. 8) and its parts
+        (batch means, detached). A term whose lambda is 0 is not added (its head is not trained)."""
+        terms = self.loss_terms(batch, generator, keep, z)
+        parts = {k: terms[k].mean() for k in ("act", "force", "contact")}
+        loss = parts["act"]
+        if self.lambda_force:
+            loss = loss + self.lambda_force * parts["force"]
+        if self.lambda_contact:
+            loss = loss + self.lambda_contact * parts["contact"]
+        return loss, {k: v.detach() for k, v in parts.items()}
+
+
+def contact_causal_target(forces: torch.Tensor, contact: torch.Tensor) -> torch.Tensor:
+    """The force chunk's training target c_t F*_{t:t+K} (paper eq. 4): the recorded wrench chunk F* [B, K, 6]
+    where the frame is in task-relevant contact (c_t = 1), exactly zero where it is not (c_t = 0), so force is
+    never predicted ahead of the contact evidence."""
+    return torch.where(contact.to(torch.bool)[:, None, None], forces, torch.zeros_like(forces))
+
+
+def _draw(fn, shape, generator: torch.Generator | None, dev) -> torch.Tensor:
+    """Random draws on the generator's own device (a CPU generator gives the same numbers for any model device)."""
+    return fn(shape, generator=generator, device=generator.device if generator is not None else dev).to(dev)
 
 
 def batch_obs(obs: dict) -> dict:

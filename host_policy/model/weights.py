@@ -23,10 +23,10 @@ import struct
 import zlib
 
 import numpy as np
-import torch
 
-from .backbone import SmallVLBackbone
 from .config import CONFIG_FIELDS, PolicyConfig
+
+# torch is imported by the writer and load_into only: reading a file (from_bytes) needs numpy alone.
 
 MAGIC = b"TAOFPOLW"
 WEIGHTS_VERSION = 1
@@ -43,10 +43,12 @@ def _align(n: int) -> int:
 
 def to_bytes(policy) -> bytes:
     """Serialise a TaoForcePolicy with the default backbone (the only one the C engine has)."""
+    import torch
+    from .backbone import SmallVLBackbone
     if not isinstance(policy.backbone, SmallVLBackbone):
         raise ValueError("only SmallVLBackbone policies can be exported to the C engine")
     cfg = policy.cfg
-    tensors = [(name, t.detach().to(torch.float32).contiguous().numpy()) for name, t in policy.state_dict().items()]
+    tensors = [(name, t.detach().cpu().to(torch.float32).contiguous().numpy()) for name, t in policy.state_dict().items()]
     table_end = HEADER_BYTES + 4 * len(CONFIG_FIELDS) + ENTRY_BYTES * len(tensors)
     data_offset = _align(table_end)
     entries, blobs, off = [], [], 0
@@ -116,6 +118,7 @@ def _parse(buf: bytes) -> tuple[PolicyConfig, dict[str, np.ndarray]]:
 
 
 def load_into(policy, buf: bytes) -> None:
+    import torch
     cfg, tensors = from_bytes(buf)
     if cfg != policy.cfg:
         raise ValueError(f"weight file is for {cfg}, the policy is {policy.cfg}")
