@@ -87,6 +87,7 @@ class DemoSet:
         from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
         self.root = os.path.abspath(root)
+        self.variants = tuple(variants) if variants is not None else None
         if not os.path.isfile(os.path.join(self.root, "meta", "info.json")):
             raise FileNotFoundError(f"{self.root} is not a LeRobot dataset (no meta/info.json); "
                                     "write one with `make demos` or `python -m host_policy.data.synthetic`")

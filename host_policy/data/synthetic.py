@@ -20,6 +20,7 @@ import json
 import os
 import shutil
 import sys
+import warnings
 
 import numpy as np
 
@@ -145,6 +146,17 @@ def write_dataset(root: str, episodes_per_task: int = 4, frames: int = 90, image
                                root=root, use_videos=True, robot_type="agibot_g1")
     records, r = [], np.random.default_rng(seed)
     order = [(task, i) for i in range(episodes_per_task) for task in tasks]
+    with warnings.catch_warnings():
+        # datasets converts the schema's (1,)-shaped features to scalars with a numpy deprecation warning per frame
+        warnings.filterwarnings("ignore", category=DeprecationWarning, module="datasets")
+        _write_episodes(ds, order, records, r, seed, frames, frames_jitter, image_hw, failed_every, tqdm)
+    ds.finalize()
+    with open(os.path.join(root, schema.EPISODES_FILE), "w") as f:
+        f.writelines(json.dumps(rec) + "\n" for rec in records)
+    return root
+
+
+def _write_episodes(ds, order, records, r, seed, frames, frames_jitter, image_hw, failed_every, tqdm):
     for ep_index, (task, i) in enumerate(tqdm(order, desc="synthetic episodes", leave=False)):
         ep_seed = int(seed * 100_000 + ep_index)
         n = frames + (int(r.integers(-frames_jitter, frames_jitter + 1)) if frames_jitter else 0)
@@ -157,10 +169,6 @@ def write_dataset(root: str, episodes_per_task: int = 4, frames: int = 90, image
         records.append({"episode_index": ep_index, "task": task, "variant": "id", "seed": ep_seed,
                         "expert": "synthetic", "success": not failed, "failed": failed,
                         "outcome": {"can_full": e["full"]} if task == "blind_box" else {}})
-    ds.finalize()
-    with open(os.path.join(root, schema.EPISODES_FILE), "w") as f:
-        f.writelines(json.dumps(rec) + "\n" for rec in records)
-    return root
 
 
 def main(argv=None) -> int:

@@ -28,9 +28,10 @@ def run_suite(data: str, out: str, preset: str | None = None, overrides=(), only
         raise ValueError(f"--only: {sorted(unknown)} are not in the suite {SUITE}")
     cfgs = [config_mod.load(n, preset, overrides) for n in names]  # every config checked before any training
     t0 = time.time()
-    results = {}
+    results, demos = {}, None
     for cfg in cfgs:
-        r = train(cfg, data, out, log=log, **kw)
+        r = train(cfg, data, out, log=log, demos=demos, **kw)
+        demos = r.demos
         results[cfg.name] = {"variant": cfg.model.variant.name, "stage": cfg.stage, "control": cfg.control,
                              "steps": r.steps_done, "wall_s": round(r.wall_s, 1),
                              "samples_per_s": round(r.samples_per_s, 1), "final": r.final, "bundle": r.bundle}

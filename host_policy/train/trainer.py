@@ -208,6 +208,8 @@ class RunResult:
     wall_s: float
     samples_per_s: float
     bundle: str | None  # the exported .taow
+    policy: TaoForcePolicy | None = None  # this rank's network at the end (on the CPU)
+    demos: DemoSet | None = None  # the dataset as loaded (a suite passes it on)
 
 
 def load_base(init_from: str, out_root: str) -> tuple[dict, dict, str]:
@@ -222,9 +224,10 @@ def load_base(init_from: str, out_root: str) -> tuple[dict, dict, str]:
 def train(cfg: TrainConfig, data_root: str, out_root: str, *, init: str | None = None, resume: bool = True,
           stop_after: int | None = None, cache_dir: str | None = None, progress: bool = True,
           export: bool = True, parity: bool = True, device: str | None = None, command: str | None = None,
-          log=print) -> RunResult:
+          plots: bool = True, demos: DemoSet | None = None, log=print) -> RunResult:
     """Train one variant. stop_after: stop after that many steps as if interrupted (the schedule still spans
-    cfg.optim.total_steps); a later call with resume=True continues."""
+    cfg.optim.total_steps); a later call with resume=True continues. demos: the dataset already loaded (a suite
+    or a test reuses it; it must be data_root read with cfg.data.variants)."""
     d = setup_distributed(device)
     torch.set_num_threads(cfg.run.threads)
     say = log if d.main else (lambda *a, **k: None)
@@ -236,7 +239,8 @@ def train(cfg: TrainConfig, data_root: str, out_root: str, *, init: str | None =
     t_start = time.time()
 
     # data: filter, split by episode, statistics (train split; adapt: the base's), image cache (rank 0 builds)
-    demos = DemoSet(data_root, variants=cfg.data.variants, log=say)
+    if demos is None or demos.variants != tuple(cfg.data.variants):
+        demos = DemoSet(data_root, variants=cfg.data.variants, log=say)
     train_eps, val_eps = demos.split(cfg.data.val_fraction, cfg.data.split_seed)
     content_hash = dataset_hash(demos.root)
     base_state, base_ck, base_path = None, None, None
@@ -349,7 +353,7 @@ def train(cfg: TrainConfig, data_root: str, out_root: str, *, init: str | None =
                 logs["eval"].append(row)
                 if epoch_end:
                     logs["epochs"].append(row)
-                if time.time() - t_plot > PLOT_EVERY_S:
+                if plots and time.time() - t_plot > PLOT_EVERY_S:
                     metrics.plot_losses(run_dir, title)
                     t_plot = time.time()
                 if bar is not None:
@@ -376,7 +380,7 @@ def train(cfg: TrainConfig, data_root: str, out_root: str, *, init: str | None =
     wall = time.time() - t_start
     sps = samples / max(time.time() - t_loop, 1e-9)
     bundle = None
-    if d.main and val_set is not None:
+    if d.main and val_set is not None and plots:
         metrics.plot_losses(run_dir, title)
     if end == cfg.optim.total_steps and d.main:
         if not final and val_set is not None:
@@ -403,7 +407,7 @@ def train(cfg: TrainConfig, data_root: str, out_root: str, *, init: str | None =
             bundle = export_run(pol.cpu(), spec, stats, cfg, manifest, run_dir,
                                 val_set if parity else None, log=say)
     d.barrier()
-    return RunResult(run_dir, final, end, wall, sps, bundle)
+    return RunResult(run_dir, final, end, wall, sps, bundle, pol.cpu(), demos)
 
 
 @dataclasses.dataclass
