@@ -3,6 +3,9 @@
 #   make test     every test: C/C++ (ctest, release and ASan+UBSan), Python (pytest), the QEMU vcan harness
 #   make bench    the benchmarks; each prints p50/p99/p99.9/max
 #   make run      one full emulated episode on the embedded default; prints where plots and logs are
+#   make train    every policy variant (base, TAO-Force, DePost, FVLMoE, ablations) on DATA (default out/demos)
+#                 into TRAIN_OUT (default out/train); NPROC=N runs it under torchrun; TRAIN_ARGS adds flags
+#   make train-synth  the same pipeline end to end on a small synthetic dataset (tiny preset, a few minutes)
 # Set-up (apt packages, .venv with pinned versions, the project's packages installed editable) runs by itself the
 # first time and again when its inputs change.
 
@@ -14,7 +17,7 @@ ASAN  := $(ROOT)/build/asan
 JOBS  ?= $(shell nproc)
 CMAKE_ARGS := -G Ninja -DTAO_PYTHON=$(PY) -Wno-dev
 
-.PHONY: all setup build build-asan test bench run clean
+.PHONY: all setup build build-asan test bench run infer-lib train train-synth clean
 all: build build-asan
 
 .stamps/setup: scripts/setup.sh pyproject.toml $(wildcard deps/*.txt) $(wildcard scripts/setup.d/*.sh)
@@ -38,6 +41,24 @@ bench: build
 
 run: build
 	@bash scripts/run.sh
+
+# Training needs the C engine only (the export's C-vs-torch parity check): configure the release tree, build one target.
+DATA      ?= $(ROOT)/out/demos
+TRAIN_OUT ?= $(ROOT)/out/train
+NPROC     ?= 1
+TRAIN_ARGS ?=
+TRAIN_CMD = $(if $(filter 1,$(NPROC)),$(PY) -m host_policy.train,$(PY) -m torch.distributed.run --nproc-per-node $(NPROC) --master-addr 127.0.0.1 -m host_policy.train)
+
+infer-lib: setup
+	@cmake -S . -B $(BUILD) $(CMAKE_ARGS) -DCMAKE_BUILD_TYPE=RelWithDebInfo >/dev/null
+	@cmake --build $(BUILD) -j $(JOBS) --target tao_infer
+
+train: infer-lib
+	@TAO_BUILD_DIR=$(BUILD) HF_HUB_OFFLINE=1 SVT_LOG=1 scripts/netns.sh $(TRAIN_CMD) --suite --data $(DATA) --out $(TRAIN_OUT) $(TRAIN_ARGS)
+
+train-synth: infer-lib
+	@HF_HUB_OFFLINE=1 SVT_LOG=1 $(PY) -m host_policy.data.synthetic $(ROOT)/out/synth-demos --episodes-per-task 4 --frames 90
+	@$(MAKE) --no-print-directory train DATA=$(ROOT)/out/synth-demos TRAIN_OUT=$(ROOT)/out/synth-train TRAIN_ARGS="--preset tiny $(TRAIN_ARGS)"
 
 clean:
 	rm -rf build

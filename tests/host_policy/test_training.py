@@ -276,7 +276,7 @@ def test_every_shipped_config_loads_with_every_preset():
         for preset in (None, "tiny", "gpu"):
             cfg = C.load(name, preset)
             assert cfg.name == name
-    assert C.load("base").optim.total_steps == 3000 and C.load("base", "gpu").optim.total_steps == 30000
+    assert C.load("base").optim.total_steps == 2400 and C.load("base", "gpu").optim.total_steps == 24000
 
 
 @pytest.mark.parametrize("override, message", [
