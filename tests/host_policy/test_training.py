@@ -24,7 +24,7 @@ from host_policy.train.suite import SUITE
 from host_policy.train.trainer import build_policy, load_base, train
 
 BASE_STEPS = 100  # tiny preset, batch 16, lr 3e-3: measured act loss 2.0 -> 0.8 over 100 steps (see below)
-ADAPT_STEPS = 30
+ADAPT_STEPS = 100  # enough for the force-conditioned contact head to beat the majority class (measured 0.64 -> 0.84)
 LOSS_FALL = 1.8  # the base's action loss over its last 10 steps is below 1/1.8 of its first 5 steps
 QUIET = dict(progress=False, log=lambda *a, **k: None)
 
@@ -106,6 +106,18 @@ def _val_batch(run, demos):
     frames = TrainFrames(demos, val, ObservationBuilder(spec, stats), cache, ck["config"]["model"]["chunk_k"])
     b = frames.batch(np.arange(0, len(frames), 7))
     return {k: torch.from_numpy(v) for k, v in b.items() if k != "row"}
+
+
+def test_force_conditioning_lets_the_contact_head_learn_what_vision_alone_cannot(ffilm_run, demo_root, demos,
+                                                                            train_out, base_run):
+    """Same base, data, steps and contact loss: with F-FiLM (force input) the contact BCE falls well below the
+    no-force-input ablation's, which stays at the majority class (measured 0.41 vs 0.65, accuracy 0.84 vs 0.64)."""
+    ctl = train(tiny("base_forcectl", f"optim.steps={ADAPT_STEPS}"), demo_root, os.path.join(train_out, "cmp"),
+                init=os.path.join(base_run.run_dir, "final.pt"), cache_dir=os.path.join(train_out, "cache"),
+                demos=demos, export=False, plots=False, **QUIET)
+    f, c = ffilm_run.final, ctl.final
+    assert f["val_contact_bce"] < 0.85 * c["val_contact_bce"], (f, c)
+    assert f["val_contact_acc"] > c["val_contact_acc"] + 0.1, (f, c)
 
 
 def test_the_force_target_is_zero_wherever_the_frame_is_out_of_contact():
@@ -250,6 +262,14 @@ def test_the_exported_bundle_runs_in_c_as_in_torch_on_held_out_frames(ffilm_run,
     side["weights_sha256"] = "0" * 64
     with pytest.raises(ValueError, match="another weight file"):
         TrainedPolicy(open(path, "rb").read(), side)
+
+
+def test_loading_a_bundle_for_the_c_engine_imports_no_torch(ffilm_run):
+    code = ("import sys; from host_policy.model.bundle import TrainedPolicy; "
+            f"p = TrainedPolicy.load({ffilm_run.bundle!r}, 'c'); assert 'torch' not in sys.modules, 'torch loaded'; "
+            "print(p.name, p.control)")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0 and r.stdout.split() == ["tao_force", "force"], r.stderr[-2000:]
 
 
 def _frame_rgb(demos, row, cam):
