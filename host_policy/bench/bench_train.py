@@ -5,8 +5,10 @@ wall time of the default suite (steps from the configs; an epoch of EPOCH_FRAMES
     .venv/bin/python host_policy/bench/bench_train.py [--preset gpu] [--rounds 3] [--steps 5] [--threads 1]
 
 The CPU-time columns (process time per step) are what a step costs with a core to itself: on a machine shared
-with other work the wall-clock columns grow with the load, the CPU time much less. Random batches of the real shapes (the dataset gather adds ~1 % on top: a memmap read of 64 cached frames);
-forward + backward + AdamW, as trainer.py runs them (dropout masks included where the config has them).
+with other work the wall-clock columns grow with the load, the CPU time much less. Random batches of the real
+shapes; the dataset gather comes on top (TrainFrames.batch of 64 samples from the 150 k-frame cache: 11 ms of
+CPU, ~4 % of a base step; more wall time while the cache file is not in the page cache). Forward + backward +
+AdamW as trainer.py runs them (dropout masks included where the config has them).
 """
 from __future__ import annotations
 

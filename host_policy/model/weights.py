@@ -48,7 +48,8 @@ def to_bytes(policy) -> bytes:
     if not isinstance(policy.backbone, SmallVLBackbone):
         raise ValueError("only SmallVLBackbone policies can be exported to the C engine")
     cfg = policy.cfg
-    tensors = [(name, t.detach().cpu().to(torch.float32).contiguous().numpy()) for name, t in policy.state_dict().items()]
+    tensors = [(name, t.detach().cpu().to(torch.float32).contiguous().numpy())
+               for name, t in policy.state_dict().items()]
     table_end = HEADER_BYTES + 4 * len(CONFIG_FIELDS) + ENTRY_BYTES * len(tensors)
     data_offset = _align(table_end)
     entries, blobs, off = [], [], 0

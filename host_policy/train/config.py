@@ -94,20 +94,28 @@ class TrainConfig:
             raise ValueError("an adapt stage needs init_from (the base run)")
         if self.stage == "base" and self.model.variant != Fusion.NOFORCE:
             raise ValueError("the base stage trains the no-force network (model.variant = NOFORCE)")
-        checks = [("data.val_fraction", self.data.val_fraction, 0.0, 0.9),
-                  ("data.hist_stride", self.data.hist_stride, 1, 64),
-                  ("optim.steps", self.optim.steps, 1, 10**8), ("optim.steps_scale", self.optim.steps_scale, 1e-6, 1e4), ("optim.batch_size", self.optim.batch_size, 1, 65536),
-                  ("optim.lr", self.optim.lr, 1e-9, 1.0), ("optim.warmup_steps", self.optim.warmup_steps, 0, 10**8),
-                  ("optim.min_lr_ratio", self.optim.min_lr_ratio, 0.0, 1.0),
-                  ("optim.grad_clip", self.optim.grad_clip, 0.0, 1e6),
-                  ("loss.lambda_force", self.loss.lambda_force, 0.0, 1e4),
-                  ("loss.lambda_contact", self.loss.lambda_contact, 0.0, 1e4),
-                  ("dropout.apply_prob", self.dropout.apply_prob, 0.0, 1.0),
-                  ("dropout.visual_rate", self.dropout.visual_rate, 0.0, 1.0),
-                  ("dropout.state_rate", self.dropout.state_rate, 0.0, 1.0),
-                  ("run.threads", self.run.threads, 1, 1024), ("run.eval_every", self.run.eval_every, 1, 10**8),
-                  ("run.eval_frames", self.run.eval_frames, 1, 10**8), ("run.eval_batch", self.run.eval_batch, 1, 65536),
-                  ("run.ckpt_every", self.run.ckpt_every, 1, 10**8), ("run.log_every", self.run.log_every, 1, 10**8)]
+        checks = [  # (name, value, lowest, highest)
+            ("data.val_fraction", self.data.val_fraction, 0.0, 0.9),
+            ("data.hist_stride", self.data.hist_stride, 1, 64),
+            ("optim.steps", self.optim.steps, 1, 10**8),
+            ("optim.steps_scale", self.optim.steps_scale, 1e-6, 1e4),
+            ("optim.batch_size", self.optim.batch_size, 1, 65536),
+            ("optim.lr", self.optim.lr, 1e-9, 1.0),
+            ("optim.warmup_steps", self.optim.warmup_steps, 0, 10**8),
+            ("optim.min_lr_ratio", self.optim.min_lr_ratio, 0.0, 1.0),
+            ("optim.grad_clip", self.optim.grad_clip, 0.0, 1e6),
+            ("loss.lambda_force", self.loss.lambda_force, 0.0, 1e4),
+            ("loss.lambda_contact", self.loss.lambda_contact, 0.0, 1e4),
+            ("dropout.apply_prob", self.dropout.apply_prob, 0.0, 1.0),
+            ("dropout.visual_rate", self.dropout.visual_rate, 0.0, 1.0),
+            ("dropout.state_rate", self.dropout.state_rate, 0.0, 1.0),
+            ("run.threads", self.run.threads, 1, 1024),
+            ("run.eval_every", self.run.eval_every, 1, 10**8),
+            ("run.eval_frames", self.run.eval_frames, 1, 10**8),
+            ("run.eval_batch", self.run.eval_batch, 1, 65536),
+            ("run.ckpt_every", self.run.ckpt_every, 1, 10**8),
+            ("run.log_every", self.run.log_every, 1, 10**8),
+        ]
         for name, v, lo, hi in checks:
             if not lo <= v <= hi:
                 raise ValueError(f"{name} = {v!r} is outside [{lo}, {hi}]")

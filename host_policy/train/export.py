@@ -61,8 +61,9 @@ def export_run(policy: TaoForcePolicy, spec: ObservationSpec, stats: Stats, cfg,
             + ", ".join(f"{k} {v:.2e}" for k, v in p["max_abs_err"].items()))
     else:
         manifest.setdefault("parity", None)  # a re-export of the same weights keeps the measured one
+    n_params = int(sum(t.numel() for t in policy.state_dict().values()))
     manifest["weights"] = {"file": os.path.basename(path), "sha256": hashlib.sha256(weights).hexdigest(),
-                           "bytes": len(weights), "parameters": int(sum(t.numel() for t in policy.state_dict().values()))}
+                           "bytes": len(weights), "parameters": n_params}
     stats_path, manifest_path = side_paths(path)
     with open(path, "wb") as f:
         f.write(weights)

@@ -20,8 +20,11 @@ class CsvLog:
         self._f = None
 
     def truncate_after(self, step: int) -> None:
-        """Keep the rows with step <= `step` (a resumed run continues after its checkpoint)."""
+        """Keep the rows with step <= `step` (a resumed run continues after its checkpoint; 0: none)."""
         if not os.path.exists(self.path):
+            return
+        if step == 0:
+            os.remove(self.path)
             return
         with open(self.path, newline="") as f:
             rows = [r for r in csv.DictReader(f) if int(r["step"]) <= step]

@@ -294,8 +294,8 @@ def train(cfg: TrainConfig, data_root: str, out_root: str, *, init: str | None =
         start, acc = ck["step"], _Acc(**ck["acc"])
         say(f"[train] {cfg.name}: resuming at step {start} from {last}")
     if d.main:
-        for lg in logs.values():
-            lg.truncate_after(start) if start else (os.path.exists(lg.path) and os.remove(lg.path))
+        for lg in logs.values():  # a resumed run keeps its rows up to the checkpoint, a fresh one starts empty
+            lg.truncate_after(start)
         with open(os.path.join(run_dir, "config.json"), "w") as f:
             json.dump(cfg_doc, f, indent=1)
         with open(os.path.join(run_dir, "stats.json"), "w") as f:
