@@ -1,5 +1,11 @@
-"""Demonstrations for training: a §5 LeRobot dataset read through lerobot's LeRobotDataset, filtered, split by
-episode, with its camera frames decoded once into a cache at the model's image size.
+"""Demonstrations for training: §5 LeRobot datasets read through lerobot's LeRobotDataset, filtered, split by
+episode, with their camera frames decoded once into a cache at the model's image size.
+
+The data root is one dataset (its meta/info.json), or a folder of them: `make demos` writes one dataset per task
+(out/demos/<task>/, <task>_ood/ ...), and out/demos is then the training's root: every sub-folder holding a
+meta/info.json is a part, in name order (the demo pipeline's cache/ and unfinished *.partial/ folders are not).
+The parts' frames are concatenated (rows part by part), their instructions merged into one task table; an
+episode is named by its part and its LeRobot episode_index.
 
 Episode filter (documented contract with the recorder, meta/tao_episodes.jsonl, one JSON object per episode,
 keyed by "episode_index", else by line order): an episode is used iff its record exists and says neither
@@ -7,7 +13,7 @@ keyed by "episode_index", else by line order): an episode is used iff its record
 variants (default "id": evaluation's OOD settings are never trained on). Without the side file every episode is
 used and a warning says so. Every exclusion is counted by reason and reported.
 
-Split: per task, episodes are ordered by a hash of (split_seed, episode_index) and the first
+Split: per task, episodes are ordered by a hash of (split_seed, [part,] episode_index) and the first
 ceil(val_fraction * n) of them (at least one when the task has two or more) are the validation episodes. The split
 depends on neither the order of the dataset nor its other episodes.
 
@@ -39,11 +45,16 @@ CACHE_VERSION = 1  # bump when the decode / resize path changes
 
 @dataclasses.dataclass
 class Episode:
-    index: int  # LeRobot episode_index
+    index: int  # LeRobot episode_index (in its part)
     task: str  # instruction (LeRobot task string)
     start: int  # first row in the frame arrays
     length: int  # frames
     record: dict  # its meta/tao_episodes.jsonl entry ({} without the side file)
+    part: str = ""  # the dataset it is in, a sub-folder of the data root ("" when the root is one dataset)
+
+    @property
+    def key(self) -> str:
+        return f"{self.part}:{self.index}" if self.part else str(self.index)
 
     @property
     def task_name(self) -> str:
@@ -62,6 +73,29 @@ def dataset_hash(root: str) -> str:
             with open(path, "rb") as f:
                 for block in iter(lambda: f.read(1 << 20), b""):
                     h.update(block)
+    return h.hexdigest()
+
+
+def dataset_roots(root: str) -> list[str]:
+    """The datasets of a data root (module doc): [root] itself, or its sub-folders that are datasets."""
+    root = os.path.abspath(root)
+    if os.path.isfile(os.path.join(root, "meta", "info.json")):
+        return [root]
+    subs = sorted(os.path.join(root, n) for n in (os.listdir(root) if os.path.isdir(root) else [])
+                  if not n.endswith(".partial") and os.path.isfile(os.path.join(root, n, "meta", "info.json")))
+    if not subs:
+        raise FileNotFoundError(f"{root} is not a LeRobot dataset (no meta/info.json) nor a folder of them; "
+                                "write one with `make demos` or `python -m host_policy.data.synthetic`")
+    return subs
+
+
+def content_hash(roots: list[str]) -> str:
+    """dataset_hash of one dataset; of several, a sha256 over their names and hashes."""
+    if len(roots) == 1:
+        return dataset_hash(roots[0])
+    h = hashlib.sha256()
+    for r in roots:
+        h.update(f"{os.path.basename(r)}\0{dataset_hash(r)}\0".encode())
     return h.hexdigest()
 
 
@@ -87,54 +121,84 @@ class DemoSet:
         from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
         self.root = os.path.abspath(root)
+        self.roots = dataset_roots(self.root)
         self.variants = tuple(variants) if variants is not None else None
-        if not os.path.isfile(os.path.join(self.root, "meta", "info.json")):
-            raise FileNotFoundError(f"{self.root} is not a LeRobot dataset (no meta/info.json); "
-                                    "write one with `make demos` or `python -m host_policy.data.synthetic`")
-        self.lerobot = LeRobotDataset("local/tao_demos", root=self.root)
-        meta = self.lerobot.meta
-        schema.check_features(meta.features)
-        if meta.fps != schema.FPS:
-            raise ValueError(f"dataset fps {meta.fps}, the schema has {schema.FPS}")
-        cols = self.lerobot.hf_dataset.with_format("numpy")[:]
-        order = np.argsort(cols["index"], kind="stable")
-        self.frames = {k: cols[k][order] for k in cols}
+        self.parts = []  # (name, LeRobotDataset) in row order
+        self.task_strings: dict[int, str] = {}  # global task index -> instruction
+        cols_all = []
+        for r in self.roots:
+            name = os.path.basename(r) if r != self.root else ""
+            ds = LeRobotDataset(f"local/{name or 'tao_demos'}", root=r)
+            schema.check_features(ds.meta.features)
+            if ds.meta.fps != schema.FPS:
+                raise ValueError(f"{r}: dataset fps {ds.meta.fps}, the schema has {schema.FPS}")
+            cols = ds.hf_dataset.with_format("numpy")[:]
+            order = np.argsort(cols["index"], kind="stable")
+            cols = {k: cols[k][order] for k in cols}
+            ids = {}  # this part's task index -> the global one (instructions shared by parts merge)
+            for t, i in zip(ds.meta.tasks.index, ds.meta.tasks["task_index"]):
+                known = [g for g, s_ in self.task_strings.items() if s_ == str(t)]
+                ids[int(i)] = known[0] if known else len(self.task_strings)
+                self.task_strings.setdefault(ids[int(i)], str(t))
+            cols["task_index"] = np.array([ids[int(i)] for i in cols["task_index"]], np.int64)
+            cols["part"] = np.full(len(order), len(self.parts), np.int64)
+            self.parts.append((name, ds))
+            cols_all.append(cols)
+        keys = set(cols_all[0])
+        for r, c in zip(self.roots, cols_all):
+            if set(c) != keys:
+                raise ValueError(f"{r}: columns {sorted(c)} differ from {sorted(keys)} ({self.roots[0]})")
+        self.frames = {k: np.concatenate([c[k] for c in cols_all]) for k in keys}
+        self.lerobot = self.parts[0][1] if len(self.parts) == 1 else None  # the one dataset, when it is one
+        n = len(self.frames["part"])
         for k in schema.VECTOR_FEATURES:
             if not np.all(np.isfinite(self.frames[k])):
-                rows = (~np.isfinite(self.frames[k])).reshape(len(order), -1).any(axis=1)
-                bad = np.unique(self.frames["episode_index"][rows])
-                raise ValueError(f"{k} has non-finite values in episodes {bad.tolist()[:10]}")
+                rows = (~np.isfinite(self.frames[k])).reshape(n, -1).any(axis=1)
+                bad = sorted({(self.parts[p][0], int(e)) for p, e in
+                              zip(self.frames["part"][rows], self.frames["episode_index"][rows])})
+                raise ValueError(f"{k} has non-finite values in episodes {bad[:10]} (part, episode_index)")
         for k in (schema.CONTACT, schema.FORCE_CRITICAL, schema.CYCLE):
             self.frames[k] = self.frames[k].reshape(-1)
-        tasks = {int(i): str(t) for t, i in zip(meta.tasks.index, meta.tasks["task_index"])}
-        self.task_strings = tasks
-        records = self._read_records(meta.total_episodes, log)
-        ep_col = self.frames["episode_index"]
-        starts = np.flatnonzero(np.r_[True, ep_col[1:] != ep_col[:-1]])
+        records = [self._read_records(r, log) for r in self.roots]
+        self.segments = self._segments()  # (part, episode_index, start row, end row) of every episode
         self.episodes: list[Episode] = []
         self.excluded: dict[str, int] = {}
-        for s, e in zip(starts, np.r_[starts[1:], len(ep_col)]):
-            idx = int(ep_col[s])
+        for part, idx, s, e in self.segments:
+            name = self.parts[part][0]
             fi = self.frames["frame_index"][s:e]
             if not np.array_equal(fi, np.arange(e - s)):
-                raise ValueError(f"episode {idx}: frame_index is not 0..{e - s - 1} in order")
+                raise ValueError(f"{name} episode {idx}: frame_index is not 0..{e - s - 1} in order")
             task_ids = np.unique(self.frames["task_index"][s:e])
             if len(task_ids) != 1:
-                raise ValueError(f"episode {idx} has {len(task_ids)} instructions; one per episode expected")
-            rec = records.get(idx) if records is not None else {}
-            reason = _excluded_reason(rec, variants) if records is not None else None
+                raise ValueError(f"{name} episode {idx} has {len(task_ids)} instructions; one per episode expected")
+            recs = records[part]
+            rec = recs.get(idx) if recs is not None else {}
+            reason = _excluded_reason(rec, variants) if recs is not None else None
             if reason:
                 self.excluded[reason] = self.excluded.get(reason, 0) + 1
                 continue
-            self.episodes.append(Episode(idx, tasks[int(task_ids[0])], int(s), int(e - s), rec or {}))
+            self.episodes.append(Episode(idx, self.task_strings[int(task_ids[0])], int(s), int(e - s), rec or {},
+                                         name))
         if not self.episodes:
             raise ValueError(f"{self.root}: no episode passes the filter (excluded: {self.excluded})")
         if self.excluded:
             log(f"[data] {len(self.episodes)} episodes used, excluded: "
                 + ", ".join(f"{n} {r}" for r, n in sorted(self.excluded.items())))
 
-    def _read_records(self, n_episodes: int, log) -> dict[int, dict] | None:
-        path = os.path.join(self.root, schema.EPISODES_FILE)
+    def _segments(self) -> list[tuple[int, int, int, int]]:
+        part, ep = self.frames["part"], self.frames["episode_index"]
+        change = np.r_[True, (part[1:] != part[:-1]) | (ep[1:] != ep[:-1])]
+        starts = np.flatnonzero(change)
+        ends = np.r_[starts[1:], len(ep)]
+        return [(int(part[s]), int(ep[s]), int(s), int(e)) for s, e in zip(starts, ends)]
+
+    def content_hash(self) -> str:
+        """The data's identity (image cache name, checkpoints, the weights' manifest)."""
+        return content_hash(self.roots)
+
+    @staticmethod
+    def _read_records(root: str, log) -> dict[int, dict] | None:
+        path = os.path.join(root, schema.EPISODES_FILE)
         if not os.path.exists(path):
             warnings.warn(f"{path} missing: every episode is used (no failed-episode filter)")
             return None
@@ -152,7 +216,7 @@ class DemoSet:
 
     @property
     def n_frames(self) -> int:
-        return len(self.frames["index"])
+        return len(self.frames["part"])
 
     def split(self, val_fraction: float, split_seed: int = 0) -> tuple[list[Episode], list[Episode]]:
         """(train, validation) episodes, split per task as the module docstring says."""
@@ -161,18 +225,18 @@ class DemoSet:
             by_task.setdefault(ep.task, []).append(ep)
         train, val = [], []
         for task in sorted(by_task):
-            eps = sorted(by_task[task], key=lambda e: hashlib.sha256(f"{split_seed}:{e.index}".encode()).digest())
+            eps = sorted(by_task[task], key=lambda e: hashlib.sha256(f"{split_seed}:{e.key}".encode()).digest())
             n_val = min(len(eps) - 1, max(1, math.ceil(val_fraction * len(eps)))) if val_fraction > 0 else 0
             val += eps[:n_val]
             train += eps[n_val:]
-        return sorted(train, key=lambda e: e.index), sorted(val, key=lambda e: e.index)
+        return sorted(train, key=lambda e: e.start), sorted(val, key=lambda e: e.start)
 
     # -- images ------------------------------------------------------------------------------------------------
     def image_cache(self, spec: ObservationSpec, cache_dir: str, build: bool = True, progress: bool = True,
                     content_hash: str | None = None) -> np.ndarray:
         """uint8 memmap [n_frames, cams, img_h, img_w, 3] in row order. build=False: wait for nothing, only open
         (the caller made sure rank 0 built it)."""
-        key = content_hash or dataset_hash(self.root)
+        key = content_hash or self.content_hash()
         name = f"images_v{CACHE_VERSION}_{key[:16]}_{spec.img_h}x{spec.img_w}_{'-'.join(spec.cameras)}.u8"
         path = os.path.join(cache_dir, name)
         shape = (self.n_frames, len(spec.cameras), spec.img_h, spec.img_w, 3)
@@ -195,22 +259,20 @@ class DemoSet:
         from lerobot.datasets.video_utils import decode_video_frames
         from tqdm import tqdm
 
-        ds, meta = self.lerobot, self.lerobot.meta
         def builder_image(img):  # the observation builder's resize (ObservationBuilder.image), before any stats
             return resize_image(img, spec.img_h, spec.img_w)
 
-        ep_col = self.frames["episode_index"]
-        starts = np.flatnonzero(np.r_[True, ep_col[1:] != ep_col[:-1]])
-        ends = np.r_[starts[1:], len(ep_col)]
         keys = [f"observation.images.{c}" for c in spec.cameras]
         bar = tqdm(total=self.n_frames, desc="decoding camera frames", unit="frame", disable=not progress,
                    leave=False)
-        for s, e in zip(starts, ends):
-            ep = meta.episodes[int(ep_col[s])]
+        for part, idx, s, e in self.segments:
+            ds = self.parts[part][1]
+            meta = ds.meta
+            ep = meta.episodes[idx]
             ts = self.frames["timestamp"][s:e].astype(np.float64)
             for c, key in enumerate(keys):
                 if meta.features[key]["dtype"] == "video":
-                    path = ds.root / meta.get_video_file_path(int(ep_col[s]), key)
+                    path = ds.root / meta.get_video_file_path(idx, key)
                     t0 = ep[f"videos/{key}/from_timestamp"]
                     for b in range(0, e - s, 128):  # blocks: bounded memory for long episodes
                         q = [float(t0 + t) for t in ts[b:b + 128]]
@@ -219,8 +281,9 @@ class DemoSet:
                         for j, img in enumerate(u8):
                             out[s + b + j, c] = builder_image(img)
                 else:  # image features (PNG in parquet): the LeRobotDataset item
+                    local0 = int(self.frames["index"][s])  # the part's own row of the episode's first frame
                     for j in range(s, e):
-                        img = ds[j][key].numpy().transpose(1, 2, 0)
+                        img = ds[local0 + j - s][key].numpy().transpose(1, 2, 0)
                         out[j, c] = builder_image(np.rint(img * 255.0).astype(np.uint8))
             bar.update(e - s)
         bar.close()

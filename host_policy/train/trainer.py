@@ -30,7 +30,7 @@ import numpy as np
 import torch
 import torch.distributed as dist
 
-from host_policy.data.dataset import DemoSet, TrainFrames, dataset_hash, training_stats
+from host_policy.data.dataset import DemoSet, TrainFrames, training_stats
 from host_policy.data.normalize import Stats
 from host_policy.data.observation import ObservationBuilder, ObservationSpec
 from host_policy.model.policy import TaoForcePolicy
@@ -242,7 +242,7 @@ def train(cfg: TrainConfig, data_root: str, out_root: str, *, init: str | None =
     if demos is None or demos.variants != tuple(cfg.data.variants):
         demos = DemoSet(data_root, variants=cfg.data.variants, log=say)
     train_eps, val_eps = demos.split(cfg.data.val_fraction, cfg.data.split_seed)
-    content_hash = dataset_hash(demos.root)
+    content_hash = demos.content_hash()
     base_state, base_ck, base_path = None, None, None
     if cfg.stage == "adapt":
         base_state, base_ck, base_path = load_base(init or cfg.init_from, out_root)
@@ -394,7 +394,8 @@ def train(cfg: TrainConfig, data_root: str, out_root: str, *, init: str | None =
                 "name": cfg.name, "variant": cfg.model.variant.name, "stage": cfg.stage, "control": cfg.control,
                 "description": cfg.description, "seed": cfg.run.seed, "commit": commit_id(),
                 "command": command or " ".join(sys.argv),
-                "dataset": {"root": demos.root, "sha256": content_hash, "train_episodes": len(train_eps),
+                "dataset": {"root": demos.root, "parts": [n for n, _ in demos.parts if n], "sha256": content_hash,
+                            "train_episodes": len(train_eps),
                             "val_episodes": len(val_eps), "train_frames": len(train_set),
                             "val_frames": len(val_set) if val_set is not None else 0,
                             "excluded_episodes": demos.excluded},

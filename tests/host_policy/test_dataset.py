@@ -111,3 +111,28 @@ def test_a_dataset_off_the_schema_is_refused_naming_the_key():
     del feats["contact"]
     with pytest.raises(ValueError, match=r"observation.state: float32 \(14,\).*contact: missing"):
         schema.check_features(feats)
+
+
+def test_a_folder_of_datasets_is_read_as_one_with_its_parts_rows_and_instructions_merged(demo_root, tmp_path):
+    """make demos writes one dataset per task under out/demos (beside its cache/): training reads the folder."""
+    one = DemoSet(demo_root, log=lambda *a: None)
+    folder = tmp_path / "demos"
+    for part in ("pump", "wipe"):
+        shutil.copytree(demo_root, folder / part)
+    (folder / "cache" / "pump").mkdir(parents=True)  # the demo pipeline's episode cache: not a dataset
+    shutil.copytree(demo_root, folder / "cut.partial")  # a dataset being written: not read
+    d = DemoSet(str(folder), log=lambda *a: None)
+    assert [n for n, _ in d.parts] == ["pump", "wipe"] and d.lerobot is None
+    assert d.n_frames == 2 * one.n_frames and len(d.episodes) == 2 * len(one.episodes)
+    assert d.excluded == {k: 2 * v for k, v in one.excluded.items()}
+    assert sorted(d.task_strings.values()) == sorted(one.task_strings.values())  # the same instructions: merged
+    second = [e for e in d.episodes if e.part == "wipe"]
+    assert [(e.index, e.start - one.n_frames, e.task) for e in second] == [(e.index, e.start, e.task) for e in one.episodes]
+    for k in (schema.STATE, schema.ACTION, schema.CONTACT):
+        np.testing.assert_array_equal(d.frames[k][one.n_frames:], one.frames[k])
+    train, val = d.split(0.1, split_seed=0)
+    keys = [e.key for e in train + val]
+    assert len(set(keys)) == len(keys) == len(d.episodes) and {k.split(":")[0] for k in keys} == {"pump", "wipe"}
+    cache = d.image_cache(SPEC, str(tmp_path / "cache"), progress=False)
+    np.testing.assert_array_equal(cache[one.n_frames:], one.image_cache(SPEC, str(tmp_path / "cache1"), progress=False))
+    assert d.content_hash() != one.content_hash()
