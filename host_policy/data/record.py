@@ -54,11 +54,13 @@ import numpy as np
 os.environ.setdefault("HF_HUB_OFFLINE", "1")
 os.environ.setdefault("SVT_LOG", "1")
 
-FPS = 30
+from . import schema
+
+FPS = schema.FPS
 STATE_EVERY = 33            # the firmware's state period [cycles] (CONTRACTS §1)
-WINDOW = 64                 # samples of the 1 kHz wrench in observation.wrench_window
+WINDOW = schema.WINDOW_LEN  # samples of the 1 kHz wrench in observation.wrench_window
 SCHEMA_VERSION = 1
-EPISODES_FILE = "meta/tao_episodes.jsonl"
+EPISODES_FILE = schema.EPISODES_FILE
 WRENCH_DIR = "meta/tao_wrench_1khz"
 # Fields the gripper adds (CONTRACTS §2); a field absent from today's generated types reads as 0.
 CHUNK_GRIPPER = "gripper"   # chunk_t: finger opening target per frame [m]
@@ -378,22 +380,20 @@ def episode_from_logs(run_dir: str, cfg: RecordConfig) -> Episode:
 
 
 # ------------------------------------------------------------------------------------------- the dataset
+FEATURE_NAMES = {  # LeRobot's per-axis names of the schema's vector features
+    schema.STATE: [f"{j}.q" for j in JOINTS] + [f"{j}.qd" for j in JOINTS] + ["gripper"],
+    schema.WRENCH: WRENCH_NAMES, schema.WINDOW: ["sample", "axis"],
+    schema.ACTION: [f"{j}.q_target" for j in JOINTS] + ["gripper_target"], schema.WRENCH_D: WRENCH_NAMES,
+    schema.CONTACT: ["c"], schema.FORCE_CRITICAL: ["force_critical"], schema.CYCLE: ["cycle"],
+}
+
+
 def features(cameras: dict[str, tuple[int, int]]) -> dict:
-    """The LeRobot feature spec of §5; cameras: name -> (height, width)."""
-    f32 = "float32"
+    """The LeRobot feature spec of §5 (host_policy.data.schema); cameras: name -> (height, width)."""
     feats = {f"observation.images.{c}": {"dtype": "video", "shape": (h, w, 3), "names": ["height", "width", "channels"]}
              for c, (h, w) in cameras.items()}
-    feats.update({
-        "observation.state": {"dtype": f32, "shape": (15,),
-                              "names": [f"{j}.q" for j in JOINTS] + [f"{j}.qd" for j in JOINTS] + ["gripper"]},
-        "observation.wrench": {"dtype": f32, "shape": (6,), "names": WRENCH_NAMES},
-        "observation.wrench_window": {"dtype": f32, "shape": (WINDOW, 6), "names": ["sample", "axis"]},
-        "action": {"dtype": f32, "shape": (8,), "names": [f"{j}.q_target" for j in JOINTS] + ["gripper_target"]},
-        "action.wrench_desired": {"dtype": f32, "shape": (6,), "names": WRENCH_NAMES},
-        "contact": {"dtype": f32, "shape": (1,), "names": ["c"]},
-        "force_critical": {"dtype": f32, "shape": (1,), "names": ["force_critical"]},
-        "observation.cycle": {"dtype": "int64", "shape": (1,), "names": ["cycle"]},
-    })
+    feats.update({k: {"dtype": dtype, "shape": shape, "names": FEATURE_NAMES[k]}
+                  for k, (dtype, shape) in schema.VECTOR_FEATURES.items()})
     return feats
 
 

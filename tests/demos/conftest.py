@@ -1,9 +1,10 @@
 """Fixtures of the demonstration tests: the HIL ones need the private network namespace (make test runs pytest
-in scripts/netns.sh)."""
+in scripts/netns.sh); `gen`, the generations every HIL test of this folder reads (one per session)."""
 import os
 
 import pytest
 
+from demos_helpers import TASK, TASKS, TOO_HARD
 from taohil.env import build_dir, in_netns
 
 
@@ -14,3 +15,20 @@ def hil():
     missing = [p for p in (os.path.join(build_dir(), "firmware", "tao_firmware"),
                            os.path.join(build_dir(), "sim_ode", "tao_sim")) if not os.path.exists(p)]
     assert not missing, f"not built: {missing}"
+
+
+@pytest.fixture(scope="session")
+def gen(tmp_path_factory, hil):
+    """make demos three times: the pump on Ray (two parallel episodes, each in its own namespace), pump and wipe
+    in-process with their run logs kept, and one episode of a deliberately wrong expert."""
+    from taohil import demos
+    d = tmp_path_factory.mktemp("demos")
+    cfg = d / "demos.toml"
+    cfg.write_text(open(demos.CONFIG).read() + TOO_HARD)
+    ray = demos.make_demos([TASK], 2, str(d / "ray"), workers=2, config=str(cfg), progress=False)
+    inline = demos.make_demos(list(TASKS), 2, str(d / "inline"), workers=0, keep_logs=True, config=str(cfg),
+                              progress=False)
+    wrong = demos.make_demos(["pump_too_hard"], 1, str(d / "wrong"), workers=0, config=str(cfg), progress=False)
+    for s in (ray, inline, wrong):
+        assert not s["errors"], s["errors"]
+    return {"ray": ray, "inline": inline, "wrong": wrong, "dir": d}

@@ -1,6 +1,7 @@
-"""make demos end to end on what exists today: the pump scene with the scripted press as its expert, recorded
-through emulator, CAN bus, firmware and LCM into a LeRobot dataset; twice (Ray with two parallel episodes, each in
-its own network namespace, and in-process one after the other), plus one deliberately wrong expert.
+"""make demos end to end on the tasks that exist: pump and wipe with their scripted experts (tao_experts),
+recorded with the three cameras through emulator, CAN bus, firmware and LCM into one LeRobot dataset per task;
+the pump twice (Ray with two parallel episodes, each in its own network namespace, and in-process one after the
+other), plus one deliberately wrong expert (the pump pressed too hard).
 
 The run logs of the in-process generation are kept: the tests check the dataset against them."""
 import os
@@ -9,47 +10,28 @@ import lcm
 import numpy as np
 import pytest
 
-from host_policy.data import record
+from host_policy.data import record, schema
 from taohil import demos, hil_log, seeds
 
-TASK = "pump"
-# A wrong expert: the second press level 30 N is past the pump's 25 N force limit ("too hard").
-TOO_HARD = """
-[tasks.pump_too_hard]
-scene = "sim_ode/scenes/pump.toml"
-instruction = "press the pump head down until it dispenses, without pressing too hard"
-expert = ["{python}", "-m", "host_policy.runtime.scripted", "--arm", "right", "--tool", "eraser",
-          "--surface-z", "0.48", "--f2", "30.0"]
-contact = "object:pump"
-criterion = "sim_success"
-"""
-
-
-@pytest.fixture(scope="module")
-def gen(tmp_path_factory, hil):
-    d = tmp_path_factory.mktemp("demos")
-    cfg = d / "demos.toml"
-    cfg.write_text(open(demos.CONFIG).read() + TOO_HARD)
-    ray = demos.make_demos([TASK], 2, str(d / "ray"), workers=2, config=str(cfg), progress=False)
-    inline = demos.make_demos([TASK], 2, str(d / "inline"), workers=0, keep_logs=True, config=str(cfg),
-                              progress=False)
-    wrong = demos.make_demos(["pump_too_hard"], 1, str(d / "wrong"), workers=0, config=str(cfg), progress=False)
-    for s in (ray, inline, wrong):
-        assert not s["errors"], s["errors"]
-    return {"ray": ray, "inline": inline, "wrong": wrong, "dir": d}
+from demos_helpers import TASK, TASKS
 
 
 def root(gen, which="inline", task=TASK):
     return os.path.join(gen[which]["out"], task)
 
 
-def run_dir(gen, seed):
-    return os.path.join(gen["inline"]["out"], "cache", TASK, "id", f"{seed:06d}", "run")
+def run_dir(gen, seed, task=TASK):
+    return os.path.join(gen["inline"]["out"], "cache", task, "id", f"{seed:06d}", "run")
+
+
+@pytest.fixture(scope="module", params=TASKS)
+def task(request):
+    return request.param
 
 
 @pytest.fixture(scope="module")
-def ds(gen):
-    return record.load(root(gen))
+def ds(gen, task):
+    return record.load(root(gen, task=task))
 
 
 def episode_frames(ds, e):
@@ -59,13 +41,27 @@ def episode_frames(ds, e):
     return {k: np.asarray(v) for k, v in rows.items()}
 
 
-def raw_log(gen, seed):
-    log = hil_log.read(os.path.join(run_dir(gen, seed), "firmware.lcmlog"))
-    end = [ev for ev in lcm.EventLog(os.path.join(run_dir(gen, seed), "all.lcmlog"), "r")
+def raw_log(gen, seed, task=TASK):
+    log = hil_log.read(os.path.join(run_dir(gen, seed, task), "firmware.lcmlog"))
+    end = [ev for ev in lcm.EventLog(os.path.join(run_dir(gen, seed, task), "all.lcmlog"), "r")
            if ev.channel == "TAO_SIM_EPISODE"]
     from tao import sim_episode_t
     end_cycle = next(m.cycle for m in map(sim_episode_t.decode, (e.data for e in end)) if m.kind == 4)
     return log, end_cycle
+
+
+def raw_truth(gen, seed, task):
+    """cycle -> the emulator's task contact flag (TAO_SIM_TRUTH), and cycle -> head camera image (H, W, 3)."""
+    from tao import image_t, sim_truth_t
+    truth, head = {}, {}
+    for ev in lcm.EventLog(os.path.join(run_dir(gen, seed, task), "all.lcmlog"), "r"):
+        if ev.channel == "TAO_SIM_TRUTH":
+            m = sim_truth_t.decode(ev.data)
+            truth[m.cycle] = bool(m.task_contact)
+        elif ev.channel == "TAO_CAMERA_HEAD":
+            m = image_t.decode(ev.data)
+            head[m.cycle] = np.frombuffer(bytes(m.data), np.uint8).reshape(m.height, m.width, 3)
+    return truth, head
 
 
 # ----------------------------------------------------------------------------------------------- the tests
@@ -74,9 +70,9 @@ def test_two_generations_with_the_same_seeds_are_byte_identical_ray_or_not(gen):
     assert a == b, sorted(k for k in set(a) | set(b) if a.get(k) != b.get(k))
 
 
-def test_the_dataset_loads_back_with_lerobot_in_the_contract_schema(gen, ds):
+def test_the_dataset_loads_back_with_lerobot_in_the_contract_schema(gen, ds, task):
     assert ds.num_episodes == 2 and ds.fps == 30
-    eps = record.read_episodes(root(gen))
+    eps = record.read_episodes(root(gen, task=task))
     assert len(ds) == sum(e["frames"] for e in eps)
     shapes = {k: tuple(v["shape"]) for k, v in ds.meta.features.items()}
     want = {"observation.state": (15,), "observation.wrench": (6,), "observation.wrench_window": (64, 6),
@@ -84,19 +80,22 @@ def test_the_dataset_loads_back_with_lerobot_in_the_contract_schema(gen, ds):
             "observation.cycle": (1,)}
     assert {k: shapes[k] for k in want} == want
     assert ds.meta.features["observation.cycle"]["dtype"] == "int64"
-    assert not ds.meta.video_keys, "no cameras yet: no image features"
+    schema.check_features(ds.meta.features)  # what the training reads (the three cameras as videos)
+    assert sorted(ds.meta.video_keys) == sorted(schema.IMAGE_KEYS)
     item = ds[len(ds) - 1]
     assert tuple(item["observation.wrench_window"].shape) == (64, 6) and item["task"] == eps[1]["instruction"]
+    assert tuple(item["observation.images.head"].shape) == (3, 96, 96)
+    assert eps[1]["instruction"] == demos.load_config()["tasks"][task]["instruction"] != ""
 
 
-def test_frames_are_the_30_hz_states_without_gaps_and_their_timestamps(gen, ds):
+def test_frames_are_the_30_hz_states_without_gaps_and_their_timestamps(gen, ds, task):
     for e, seed in enumerate((0, 1)):
         f = episode_frames(ds, e)
         n = len(f["frame_index"])
         assert f["frame_index"].tolist() == list(range(n))
         np.testing.assert_allclose(f["timestamp"], np.arange(n) / 30.0, atol=1e-6)
         assert f["observation.cycle"].reshape(-1).tolist() == [33 * i for i in range(n)]
-        log, end_cycle = raw_log(gen, seed)
+        log, end_cycle = raw_log(gen, seed, task)
         # One frame per state cycle the emulator ran (lockstep re-publishes a state whose chunk is late).
         states = list({s.cycle: s for s in log.states["RIGHT"] if s.cycle <= end_cycle}.values())
         assert n == len(states)
@@ -104,9 +103,9 @@ def test_frames_are_the_30_hz_states_without_gaps_and_their_timestamps(gen, ds):
         np.testing.assert_array_equal(f["observation.state"][:, 14], 0.0)   # no gripper yet
 
 
-def test_the_wrench_window_is_the_1khz_stream_up_to_the_frame(gen, ds):
+def test_the_wrench_window_is_the_1khz_stream_up_to_the_frame(gen, ds, task):
     f = episode_frames(ds, 1)
-    log, _ = raw_log(gen, 1)
+    log, _ = raw_log(gen, 1, task)
     tel = log.telemetry["RIGHT"]
     by_cycle = dict(zip(tel.cycle.tolist(), tel.wrench_ext.astype(np.float32)))
     for i in (0, 1, 2, 40, len(f["frame_index"]) - 1):
@@ -114,13 +113,13 @@ def test_the_wrench_window_is_the_1khz_stream_up_to_the_frame(gen, ds):
         want = np.stack([by_cycle[max(k, 0)] for k in range(c - 63, c + 1)])
         np.testing.assert_array_equal(f["observation.wrench_window"][i], want)
         np.testing.assert_array_equal(f["observation.wrench"][i], by_cycle[c])
-    full = np.load(os.path.join(root(gen), record.WRENCH_DIR, "episode_000001.npy"))
+    full = np.load(os.path.join(root(gen, task=task), record.WRENCH_DIR, "episode_000001.npy"))
     assert full["cycle"].tolist() == list(range(len(full))) and np.array_equal(full["wrench"][-1], by_cycle[len(full) - 1])
 
 
-def test_each_action_is_the_chunk_frame_commanded_for_that_frame(gen, ds):
+def test_each_action_is_the_chunk_frame_commanded_for_that_frame(gen, ds, task):
     f = episode_frames(ds, 0)
-    log, _ = raw_log(gen, 0)
+    log, _ = raw_log(gen, 0, task)
     cyc = f["observation.cycle"].reshape(-1)
     checked = 0
     for r in log.chunks:

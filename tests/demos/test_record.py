@@ -43,21 +43,35 @@ def test_contact_from_named_object_or_truth_field():
             record.contact_from_truth(truths, bad)
 
 
-def ev(kind, reason="", cycle=0):
-    return types.SimpleNamespace(__slots__=("utime", "seq", "cycle", "kind", "reason"), utime=0, seq=0, cycle=cycle,
-                                 kind=kind, reason=reason)
+def ev(kind, reason="", cycle=0, status=0, code="", task="pump"):
+    """A tao.sim_episode_t event as the emulator sends it (kind, the outcome's status at that event)."""
+    from tao import sim_episode_t
+    m = sim_episode_t()
+    m.cycle, m.kind, m.reason, m.task, m.variant, m.seed, m.status, m.code = cycle, kind, reason, task, "id", 3, status, code
+    m.instruction, m.conditions, m.criterion, m.value, m.threshold = "press it", "object.pump.x = 0.01", "travel", 0.01, 0.01
+    m.final = kind == 4
+    return m
 
 
-def test_expert_success_needs_the_emulator_s_success_and_no_failure_or_fault():
-    start, end = ev(0, "scene pump"), ev(4, "outcome reached", 9000)
-    assert record.outcome([start, ev(1, "pump: dispensed"), end], "sim_success")[0]
-    ok, out = record.outcome([start, ev(1, "pump: dispensed"), ev(2, "pump: too hard"), end], "sim_success")
-    assert not ok and out["reason"] == "pump: dispensed; pump: too hard"
-    assert not record.outcome([start, end], "sim_success")[0], "no success event: not a success"
-    assert record.outcome([start, ev(4, "duration limit")], "no_failure")[0]
-    assert not record.outcome([start, ev(3, "robot fault CMD_TIMEOUT"), end], "no_failure")[0]
-    with pytest.raises(ValueError):
-        record.outcome([start, end], "whatever")
+def test_expert_success_is_the_emulator_s_final_task_outcome_without_a_robot_fault():
+    start = ev(0, "scene task_pump")
+    ok = ev(1, "pump: dispensed", 4000, status=1, code="dispensed")
+    success, out = record.outcome([start, ok, ev(4, "outcome reached", 9000, status=1, code="dispensed")], [0, 1, 1])
+    assert success and out["code"] == "dispensed" and out["reason"] == "pump: dispensed"
+    assert out["conditions"] == ["object.pump.x = 0.01"] and out["contact_fraction"] == pytest.approx(2 / 3)
+    assert [e["kind"] for e in out["events"]] == ["START", "SUCCESS", "END"]
+    # a later failure decides: END carries the final status
+    bad = ev(2, "pump: too hard (26 N)", 5000, status=2, code="too_hard")
+    success, out = record.outcome([start, ok, bad, ev(4, "", 9000, status=2, code="too_hard")], [])
+    assert not success and out["code"] == "too_hard" and "too hard" in out["reason"]
+    assert not record.outcome([start, ev(4, "duration limit", 9000, status=0)], [])[0], "pending at the end: failed"
+    # a robot fault fails it even where the task's criterion was met
+    fault = ev(3, "robot fault CMD_TIMEOUT", 6000, status=1)
+    success, out = record.outcome([start, ok, fault, ev(4, "", 9000, status=1, code="dispensed")], [])
+    assert not success and "CMD_TIMEOUT" in out["reason"]
+    assert not record.outcome([start, ok], [])[0], "no END: the run did not finish"
+    with pytest.raises(record.RecordingIncomplete, match="no task"):
+        record.outcome([ev(0, "scene press_pad", task=""), ev(4, "", 9000, task="")], [])
 
 
 # ------------------------------------------------------------------------------------------- force-critical
