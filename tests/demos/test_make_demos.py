@@ -140,19 +140,25 @@ def runs_of(mask):
     return list(zip(np.nonzero(d == 1)[0], np.nonzero(d == -1)[0]))
 
 
-def test_contact_labels_agree_with_the_recorded_wrench(gen, ds):
-    """A sustained stretch (>= 10 frames, 0.33 s) labelled in contact has force on the tool, one labelled free
-    has none: |F| > 1 N in every labelled frame after the first 100 ms of contact (the pump's preload is 4 N,
-    the press 9-11 N); |F| < 0.5 N in free motion (filtered sensor noise ~0.03 N; the tool's inertial
-    reaction at these accelerations < 0.1 N). The label rises within 3 frames of the force crossing 1 N."""
-    for e in range(2):
+def test_contact_labels_are_the_task_s_truth_and_agree_with_the_recorded_wrench(gen, ds, task):
+    """c_t is the emulator's task contact flag of the frame's own cycle (truth on the states' cycles). And it
+    agrees with what the robot measured: a sustained stretch (>= 10 frames, 0.33 s) labelled free has no force on
+    the tool, |F| < 0.5 N (filtered sensor noise ~0.03 N; the tool's inertial reaction at these accelerations
+    < 0.1 N); a labelled stretch has |F| > 1 N from its 4th frame to its 3rd-last (the pad settles onto the head or
+    the board within 100 ms; it is lifted off over the last ones): the pump's spring preload alone is 4 N, the
+    wipe presses 6-12 N. The label rises within 3 frames of the force first crossing 1 N."""
+    for e, seed in enumerate((0, 1)):
         f = episode_frames(ds, e)
+        cyc = f["observation.cycle"].reshape(-1)
         c = f["contact"].reshape(-1) > 0.5
+        truth, _ = raw_truth(gen, seed, task)
+        assert c.tolist() == [k > 0 and truth[int(k)] for k in cyc]
         fn = np.linalg.norm(f["observation.wrench"][:, :3], axis=1)
-        valid = f["observation.cycle"].reshape(-1) >= 233   # after the F/T bias capture
-        assert 0.2 < c.mean() < 0.95
+        valid = cyc >= 233   # after the F/T bias capture
+        assert 0.1 < c.mean() < 0.95
         for a, b in runs_of(c):
-            assert np.all(fn[a + 3:b] > 1.0), (e, a, b, fn[a:b].min())
+            if b - a >= 10:
+                assert np.all(fn[a + 3:b - 2] > 1.0), (e, a, b, fn[a:b].min())
         for a, b in runs_of(~c & valid):
             if b - a >= 10:
                 assert np.all(fn[a:b - 1] < 0.5), (e, a, b, fn[a:b].max())
@@ -161,41 +167,63 @@ def test_contact_labels_agree_with_the_recorded_wrench(gen, ds):
         assert abs(first_force - onset) <= 3
 
 
-def test_force_critical_marks_the_contact_onset_and_not_the_whole_episode(gen, ds):
+def test_force_critical_marks_the_contact_onset_and_not_the_whole_episode(gen, ds, task):
     for e in range(2):
         f = episode_frames(ds, e)
         c = f["contact"].reshape(-1) > 0.5
         fc = f["force_critical"].reshape(-1) > 0.5
         onset = runs_of(c)[0][0]
         assert fc[onset - 3:onset + 10].all()
-        assert 0.03 < fc.mean() < 0.5
+        assert 0.03 < fc.mean() < 0.6
         assert not fc[:6].any(), "the start-up bias capture is no load change"
 
 
-def test_seeds_outcomes_and_the_summary_are_recorded(gen):
-    eps = record.read_episodes(root(gen))
+def test_the_camera_frames_are_the_images_rendered_on_the_frames_cycles(gen, ds, task):
+    """The head camera's video frames (AV1, lossy) against the rgb8 images of the same cycles in the run's log:
+    closer to their own cycle's image than to one 2 s away, within a mean error of 8 levels of 255; the scene
+    moves (the arm), so the images of the episode differ."""
+    f = episode_frames(ds, 0)
+    cyc = f["observation.cycle"].reshape(-1)
+    _, head = raw_truth(gen, 0, task)
+    a, b = ds.meta.episodes[0]["dataset_from_index"], ds.meta.episodes[0]["dataset_to_index"]
+    assert b - a == len(cyc)
+    picks = [0, len(cyc) // 3, 2 * len(cyc) // 3, len(cyc) - 1]
+    got = {i: np.rint(ds[a + i]["observation.images.head"].numpy().transpose(1, 2, 0) * 255) for i in picks}
+    for i in picks:
+        own = np.abs(got[i] - head[int(cyc[i])]).mean()
+        far = np.abs(got[i] - head[int(cyc[(i + 60) % len(cyc)])]).mean()
+        assert own < 8.0 and own < far, (i, own, far)
+    assert np.abs(got[picks[0]] - got[picks[2]]).mean() > 1.0
+
+
+def test_seeds_outcomes_conditions_and_the_summary_are_recorded(gen, task):
+    eps = record.read_episodes(root(gen, task=task))
     assert [e["seed"] for e in eps] == [0, 1] and all(seeds.range_of(e["seed"]) == "demo" for e in eps)
     assert all(e["success"] and not e["failed"] for e in eps), [e["outcome"]["reason"] for e in eps]
-    assert all("dispensed" in e["outcome"]["reason"] and e["expert"] == "scripted-press-v1" for e in eps)
+    code = {"pump": "dispensed", "wipe": "wiped"}[task]
+    assert all(e["outcome"]["code"] == code and e["expert"] == f"expert-{task}-v1" for e in eps)
+    assert all(e["task"] == task and e["variant"] == "id" == e["outcome"]["variant"] for e in eps)
+    assert eps[0]["outcome"]["conditions"] != eps[1]["outcome"]["conditions"], "the seed draws the ID conditions"
     assert eps[0]["frames"] != eps[1]["frames"], "the seeded expert varies its timing"
-    assert record.training_episodes(root(gen)) == [0, 1]
-    row = gen["inline"]["tasks"][0]
+    assert record.training_episodes(root(gen, task=task)) == [0, 1]
+    row = next(r for r in gen["inline"]["tasks"] if r["task"] == task)
     assert (row["episodes"], row["expert_success"], row["frames"]) == (2, 2, sum(e["frames"] for e in eps))
     assert os.path.getsize(row["contact_sheet"]) > 10_000
-    assert "| pump | 2 |" in open(os.path.join(gen["inline"]["out"], "summary.md")).read()
+    assert f"| {task} | 2 |" in open(os.path.join(gen["inline"]["out"], "summary.md")).read()
 
 
 def test_a_failed_expert_episode_is_kept_flagged_and_excluded_from_training(gen):
     r = root(gen, "wrong", "pump_too_hard")
     (e,) = record.read_episodes(r)
-    assert e["failed"] and not e["success"] and "too hard" in e["outcome"]["reason"]
+    assert e["failed"] and not e["success"] and e["outcome"]["code"] == "too_hard", e["outcome"]
+    assert e["expert"] == "expert-pump-v1-mistake-too_hard"
     assert record.load(r).num_episodes == 1 and record.training_episodes(r) == []
     row = gen["wrong"]["tasks"][0]
     assert (row["episodes"], row["expert_success"], row["failed_kept"]) == (1, 0, 1)
 
 
-def test_configured_cameras_without_images_refuse_the_recording(gen):
+def test_a_configured_camera_without_images_refuses_the_recording(gen):
     cfg = demos.record_config(demos.episode_params(TASK, demos.load_config()["tasks"][TASK], "id", 0))
-    cfg.cameras = ("head",)
-    with pytest.raises(record.RecordingIncomplete, match="camera"):
+    cfg.cameras = ("head", "belly")
+    with pytest.raises(record.RecordingIncomplete, match="camera belly"):
         record.episode_from_logs(run_dir(gen, 0), cfg)
