@@ -46,6 +46,7 @@ import dataclasses
 import json
 import os
 import shutil
+import warnings
 
 import numpy as np
 
@@ -456,9 +457,11 @@ def write_dataset(root: str, repo_id: str, episodes, progress=None) -> int:
     for e_idx, ep in enumerate(itertools.chain([first], it)):
         if set(ep.frames) != set(feats):
             raise ValueError(f"episode {ep.meta.get('seed')}: features {sorted(ep.frames)} differ from {sorted(feats)}")
-        for i in range(ep.num_frames):
-            ds.add_frame({k: ep.frames[k][i] for k in feats} | {"task": ep.meta["instruction"]})
-        ds.save_episode()
+        with warnings.catch_warnings():  # datasets turns the (1,)-shaped features into scalars, warning per frame
+            warnings.filterwarnings("ignore", category=DeprecationWarning, module="datasets")
+            for i in range(ep.num_frames):
+                ds.add_frame({k: ep.frames[k][i] for k in feats} | {"task": ep.meta["instruction"]})
+            ds.save_episode()
         np.save(os.path.join(tmp, WRENCH_DIR, f"episode_{e_idx:06d}.npy"), ep.wrench_1khz)
         lines.append(json.dumps({"episode_index": e_idx, **ep.meta}, sort_keys=True))
         if progress:
