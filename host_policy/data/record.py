@@ -450,7 +450,10 @@ def write_dataset(root: str, repo_id: str, episodes, progress=None) -> int:
     tmp = f"{root}.partial"
     shutil.rmtree(tmp, ignore_errors=True)
     ds = LeRobotDataset.create(repo_id, fps=FPS, features=feats, root=tmp, robot_type="agibot_g1_arm",
-                               use_videos=bool(cams), streaming_encoding=True)
+                               use_videos=bool(cams), streaming_encoding=True,
+                               # Unbounded: lerobot's encoder drops a frame whose queue stays full for 0.1 s (live
+                               # recording); on a loaded machine it did. An episode's frames are in memory anyway.
+                               encoder_queue_maxsize=0)
     lines = []
     os.makedirs(os.path.join(tmp, WRENCH_DIR))
     e_idx = -1
@@ -467,6 +470,7 @@ def write_dataset(root: str, repo_id: str, episodes, progress=None) -> int:
         if progress:
             progress(e_idx + 1)
     ds.finalize()
+    check_video_frames(tmp)
     stats_path = os.path.join(tmp, "meta", "stats.json")
     with open(stats_path) as f:
         stats = json.load(f)
@@ -478,6 +482,24 @@ def write_dataset(root: str, repo_id: str, episodes, progress=None) -> int:
         shutil.rmtree(root)
     os.replace(tmp, root)
     return e_idx + 1
+
+
+def check_video_frames(root: str) -> None:
+    """Every camera's videos hold exactly the dataset's frames (the encoder must have dropped none)."""
+    import glob
+
+    import av
+    with open(os.path.join(root, "meta", "info.json")) as f:
+        info = json.load(f)
+    for key, ft in info["features"].items():
+        if ft["dtype"] != "video":
+            continue
+        n = 0
+        for path in sorted(glob.glob(os.path.join(root, "videos", key, "**", "*.mp4"), recursive=True)):
+            with av.open(path) as c:
+                n += sum(1 for _ in c.demux(c.streams.video[0]) if _.size)
+        if n != info["total_frames"]:
+            raise RuntimeError(f"{root}: {key} videos hold {n} frames, the dataset {info['total_frames']}")
 
 
 def file_digests(root: str) -> dict:
