@@ -44,6 +44,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import logging
 import os
 import shutil
 import warnings
@@ -439,6 +440,8 @@ def write_dataset(root: str, repo_id: str, episodes, progress=None) -> int:
 
     lerobot_dataset.embed_images = _embed_images_batched  # the name save_episode calls (see the function)
     datasets.disable_progress_bars()  # one "Map" bar per episode otherwise
+    # The mp4 muxer's info lines ("second pass: moving the moov atom", per video) where logging is at INFO (Ray).
+    logging.getLogger("libav").setLevel(logging.WARNING)
 
     it = iter(episodes)
     first = next(it, None)
