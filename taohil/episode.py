@@ -9,11 +9,15 @@ tools/hil_run.py (`make run`).
                                            a task of the paper (sim_ode/scenes/tasks/<task>.toml) under its ID
                                            conditions drawn from the seed (or OOD), run by the task's expert
                                            (tao_experts.<task>) unless --policy names another chunk source
+    tools/hil_run.py --policy host_policy.runtime.scripted --policy-arg=--seed=7   another chunk source
 
-It starts the processes (policy, lcm-logger, firmware, emulator, in that order: each waits for the next),
+Recorded demonstrations (taohil.demos) run it once per episode, each in a fresh network namespace
+(:func:`run_isolated`), and convert its logs into a LeRobot episode afterwards (host_policy.data.record).
+
+It starts the processes (policy, LCM recorder, firmware, emulator, in that order: each waits for the next),
 watches them, stops all of them as soon as one fails, and writes into --out:
     firmware.lcmlog   the firmware's record + telemetry log (tools/replay.py, lcm-logplayer, lcm-spy)
-    all.lcmlog        every LCM message of the run (lcm-logger), the emulator's ground truth included
+    all.lcmlog        every LCM message of the run (taohil.lcm_record), the emulator's ground truth included
     *.out             each process's stdout/stderr
     summary.json/.txt metrics: force tracking in contact, command steps at contact entry/exit, faults, cameras;
                       for a task its `outcome` (the emulator's: success, criterion, value, failure code, conditions)
@@ -28,7 +32,6 @@ import argparse
 import json
 import os
 import shlex
-import shutil
 import signal
 import subprocess
 import sys
@@ -39,7 +42,7 @@ import lcm
 import numpy as np
 
 from . import camera, hil_log
-from .env import LCM_URL, ROOT, build_dir, ensure_netns
+from .env import LCM_URL, ROOT, build_dir, ensure_netns, fresh_netns
 
 SCENES = os.path.join(ROOT, "tools", "hil_scenes")
 DEFAULT_SCENE = os.path.join(SCENES, "press_pad.toml")
@@ -95,9 +98,7 @@ def config_with_tool(config_path: str, arm: str, tool: str, out_dir: str) -> str
 
 
 def read_outcome(all_log: str) -> dict | None:
-    """The task's outcome from the emulator's TAO_SIM_EPISODE events in the run's LCM log: the last event's
-    status (END carries the final one), the reason of the last success/failure, the START's conditions; plus
-    the fraction of truth samples with the task's contact c_t."""
+    """The task's outcome (:func:`task_outcome`) from the run's LCM log; None without a log or a task."""
     from tao import sim_episode_t, sim_truth_t
     if not os.path.exists(all_log):
         return None
@@ -107,6 +108,15 @@ def read_outcome(all_log: str) -> dict | None:
             events.append(sim_episode_t.decode(ev.data))
         elif ev.channel == "TAO_SIM_TRUTH":
             contact.append(bool(sim_truth_t.decode(ev.data).task_contact))
+    return task_outcome(events, contact)
+
+
+def task_outcome(events: list, contact: list) -> dict | None:
+    """The task's outcome from the emulator's TAO_SIM_EPISODE events (tao.sim_episode_t, in order): the last
+    event's status (END carries the final one), the reason of the last success/failure, the START's conditions;
+    plus the fraction of truth samples with the task's contact c_t (`contact`: one flag per sample). None for a
+    physics scene (no task)."""
+    from tao import sim_episode_t
     if not events or not events[0].task:
         return None
     last, start = events[-1], events[0]
@@ -118,6 +128,7 @@ def read_outcome(all_log: str) -> dict | None:
             "criterion": last.criterion, "value": last.value, "threshold": last.threshold,
             "reason": decided[-1].reason if decided else "", "ended": last.kind == sim_episode_t.KIND_END,
             "end_cycle": last.cycle, "conditions": [c for c in start.conditions.split("; ") if c],
+            "faults": [e.reason for e in events if e.kind == sim_episode_t.KIND_FAULT],
             "contact_fraction": float(np.mean(contact)) if contact else 0.0}
 
 
@@ -163,6 +174,17 @@ def wait_for_line(p: "Proc", text: str, timeout_s: float) -> None:
     raise RuntimeError(f"{p.name} not ready within {timeout_s} s:\n{p.tail()}")
 
 
+def udp_counters() -> dict:
+    """The network namespace's UDP counters (/proc/net/snmp): RcvbufErrors / SndbufErrors say whether a
+    datagram of the run (LCM, the udp bus) was dropped for want of socket buffer."""
+    try:
+        with open("/proc/net/snmp") as f:
+            rows = [line.split()[1:] for line in f if line.startswith("Udp:")]
+        return {k: int(v) for k, v in zip(rows[0], rows[1])}
+    except (OSError, IndexError, ValueError):
+        return {}
+
+
 def sim_cameras(a, arm: str) -> str:
     """The emulator's --cameras for the process of `arm`: with two arms (two emulators) the left one renders its
     wrist camera and the right one the head and its wrist, so that each channel has one publisher."""
@@ -180,7 +202,7 @@ def sim_argv(a, scene: str, out_dir: str, arm: str = "right") -> list[str]:
             # Lockstep: the emulator waits for each command longer than the firmware waits for a chunk.
             "--lockstep-timeout-ms", str(a.chunk_wait_ms + 2000),
             # A task's truth on the states' cycles: the expert plans from exactly the state's physics.
-            "--truth-every", str(STATE_EVERY if task else 10), "--quiet"] + \
+            "--truth-every", str(a.truth_every or (STATE_EVERY if task else 10)), "--quiet"] + \
         (["--task", task, "--variant", a.variant] if task else []) + \
         ["--cameras", sim_cameras(a, arm)]
 
@@ -224,7 +246,6 @@ def run(a) -> dict:
     a.config = config_with_tool(a.config, "right", a.tool, out)
     left_policy_argv = [sys.executable, "-m", "host_policy.runtime.scripted", "--arm", "left", "--tool",
                         a.tool_left] + (["--realtime"] if a.realtime else [])
-    logger = shutil.which("lcm-logger") or os.path.join(os.path.dirname(sys.executable), "lcm-logger")
     t0 = time.monotonic()
     status = {"ok": True, "failed": None, "reason": ""}
     try:
@@ -234,8 +255,11 @@ def run(a) -> dict:
             wait_for_line(procs[-1], "listening on", 20.0)
         for i, cmd in enumerate(a.with_):  # side processes in the same namespace (e.g. tools/set_gains.py)
             procs.append(Proc(f"with-{i}", [sys.executable] + shlex.split(cmd), out, env))
-        procs.append(Proc("lcm-logger", [logger, f"--lcm-url={LCM_URL}", "-f", "-q", os.path.join(out, "all.lcmlog")],
+        # Every channel into all.lcmlog (taohil.lcm_record: lcm-logger discards messages when it falls behind);
+        # recordings convert this log, and host_policy.data.record checks that it holds every period they need.
+        procs.append(Proc("lcm-record", [sys.executable, "-m", "taohil.lcm_record", os.path.join(out, "all.lcmlog")],
                           out, env))
+        wait_for_line(procs[-1], "recording every channel", 20.0)
         wait_for_line(procs[0], "listening on", 20.0)  # the firmware's first state asks the policy for a chunk
         procs.append(Proc("firmware", firmware_argv(a, out), out, env))
         time.sleep(0.3)  # lockstep: the firmware must be listening before the emulator's first SYNC
@@ -278,10 +302,11 @@ def run(a) -> dict:
         order = sorted(procs, key=lambda p: 0 if p.name == "firmware" else 1)
         codes = {}
         for p in order:
-            if p.name == "lcm-logger":
+            if p.name == "lcm-record":
                 time.sleep(0.3)  # it has the emulator's last events (END with the outcome) before it stops
             codes[p.name] = p.stop()
     status["exit_codes"] = codes
+    status["udp"] = udp_counters()
     status["wall_s"] = round(time.monotonic() - t0, 2)
     if status["ok"] and codes.get("firmware") not in (0, None):
         status.update(ok=False, failed="firmware", reason=f"firmware exited {codes['firmware']}")
@@ -289,6 +314,23 @@ def run(a) -> dict:
         p = next((p for p in procs if p.name == status["failed"]), None)
         status["tail"] = p.tail() if p else ""
     return status
+
+
+def run_isolated(args: list[str], out: str, timeout_s: float = 900.0) -> dict:
+    """One episode (this runner's command line `args`, without --out) in a network namespace of its own, from
+    any process, also one inside a namespace (taohil.pool's workers): its summary.json as a dict. The runner's
+    own output goes to <out>/runner.log. Raises when the runner wrote no summary (it did not start)."""
+    out = os.path.abspath(out)
+    os.makedirs(out, exist_ok=True)
+    argv, env = fresh_netns([sys.executable, "-m", "taohil.episode", "--out", out, *args])
+    p = subprocess.run(argv, env=env, cwd=ROOT, capture_output=True, text=True, timeout=timeout_s)
+    with open(os.path.join(out, "runner.log"), "w") as f:
+        f.write(p.stdout + p.stderr)
+    path = os.path.join(out, "summary.json")
+    if not os.path.exists(path):
+        raise RuntimeError(f"the episode runner wrote no summary (exit {p.returncode}):\n{(p.stdout + p.stderr)[-2000:]}")
+    with open(path) as f:
+        return json.load(f)
 
 
 def summarize(a, status: dict) -> dict:
@@ -311,11 +353,11 @@ def summarize(a, status: dict) -> dict:
         if log.stats:
             s = log.stats[-1]
             summary["io"] = {k: getattr(s, k) for k in s.__slots__ if k not in ("utime", "seq")}
-        summary["plots"] = plots.make_plots(log, out)
+        summary["plots"] = plots.make_plots(log, out) if a.plots else []
         summary["digest"] = hil_log.record_digest(log_path)[0]
     all_log = os.path.join(out, "all.lcmlog")
     if a.cameras != "off" and os.path.exists(all_log):
-        cams = camera_summary(all_log, out, f"{summary['mode']}, seed {a.seed}, {os.path.basename(a.scene)}")
+        cams = camera_summary(all_log, out, a.plots, f"{summary['mode']}, seed {a.seed}, {os.path.basename(a.scene)}")
         summary["cameras"] = cams
         if cams["sheet"]:
             summary.setdefault("plots", []).append(cams["sheet"])
@@ -326,7 +368,7 @@ def summarize(a, status: dict) -> dict:
     return summary
 
 
-def camera_summary(all_log: str, out: str, title: str) -> dict:
+def camera_summary(all_log: str, out: str, sheet: bool, title: str) -> dict:
     """Per camera: frames, first and last cycle, rendered cycles missing between them (real time: dropped by a
     busy renderer); and the contact sheet cameras.png."""
     frames = camera.read_log(all_log)
@@ -338,13 +380,15 @@ def camera_summary(all_log: str, out: str, title: str) -> dict:
         per[cam] = {"frames": len(fs), "first_cycle": cycles[0] if cycles else None,
                     "last_cycle": cycles[-1] if cycles else None, "missing": span - len(cycles),
                     "size": list(fs[0].rgb.shape[:2]) if fs else None}
-    sheet = os.path.join(out, "cameras.png")
+    if not sheet:
+        return {"per_camera": per, "sheet": None}
+    path = os.path.join(out, "cameras.png")
     try:
-        camera.contact_sheet(frames, sheet, title=title)
+        camera.contact_sheet(frames, path, title=title)
     except ValueError as e:
         per["error"] = str(e)
-        sheet = None
-    return {"per_camera": per, "sheet": sheet}
+        path = None
+    return {"per_camera": per, "sheet": path}
 
 
 def render(s: dict) -> str:
@@ -423,6 +467,11 @@ def main(argv=None) -> int:
     ap.add_argument("--firmware-arg", action="append", default=[], help="extra firmware argument (repeatable)")
     ap.add_argument("--cameras", default="all",
                     help="cameras the emulator renders and publishes: all (default), off, or names (head,wrist_right)")
+    ap.add_argument("--truth-every", type=int, default=None,
+                    help="the emulator publishes TAO_SIM_TRUTH every N periods (default: a task's on the 33-cycle "
+                         "states, else every 10; recordings: a divisor of 33)")
+    ap.add_argument("--no-plots", dest="plots", action="store_false",
+                    help="skip the PNG plots and the camera sheet of the summary (recordings make their own)")
     a = ap.parse_args(argv)
     if a.task and not os.path.exists(task_scene(a.task)):
         ap.error(f"--task {a.task}: no scene {task_scene(a.task)} yet")
@@ -447,3 +496,6 @@ def main(argv=None) -> int:
         print(f"plot:    {p}")
     return 0 if status["ok"] else 1
 
+
+if __name__ == "__main__":
+    sys.exit(main())

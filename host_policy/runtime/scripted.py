@@ -15,6 +15,10 @@ expert; the firmware itself uses tao_kin):
     retreat: q_anchor --> q_above --> q0                                  (gate off)
 Everything is a function of time since the first state: same first state -> same chunks, bit for bit.
 
+With ``--seed N`` the script varies like a person repeating the press (:meth:`Script.varied`): force levels
+within +-10 %, phase durations within +-20 %, the same seed giving the same script (recorded demonstrations,
+``taohil.demos``); without it, the fixed script above (``make run``, the HIL tests).
+
 Sign convention (firmware/core ftcomp.h): a wrench is the one the ENVIRONMENT applies on the tool, in the base
 frame (z up). Pressing down on a table with 10 N is F_z = +10 N, so F_d = (0, 0, +10, 0, 0, 0).
 """
@@ -52,6 +56,15 @@ class Script:
     t_hold2: float = 1.5
     t_back1: float = 1.5            # q_anchor -> q_above
     t_back2: float = 1.5            # q_above -> q0
+
+    # Relative ranges of the seeded variation: (fields, half-width) -> value * U(1 - w, 1 + w).
+    VARIATION = ((("f1", "f2"), 0.10), (("t_free", "t_descend", "t_hold1", "t_hold2", "t_back1", "t_back2"), 0.20))
+
+    def varied(self, seed: int) -> "Script":
+        """This script with its force levels and phase durations drawn around their values from `seed`."""
+        rng = np.random.default_rng(seed)
+        return dataclasses.replace(self, **{f: getattr(self, f) * rng.uniform(1.0 - w, 1.0 + w)
+                                            for fields, w in self.VARIATION for f in fields})
 
     def scaled(self, k: float) -> "Script":
         """The same script with every duration multiplied by k (k < 1: a short episode, e.g. a test fixture)."""
@@ -150,6 +163,8 @@ def main(argv=None) -> int:
                     help="top of the compliant surface in the base frame [m] (default: 5 cm below the tool)")
     ap.add_argument("--f1", type=float, default=Script.f1, help="first press force [N]")
     ap.add_argument("--f2", type=float, default=Script.f2, help="second press force [N]")
+    ap.add_argument("--seed", type=int, default=None,
+                    help="vary forces (+-10 %%) and phase durations (+-20 %%) from this seed (default: the fixed script)")
     ap.add_argument("--time-scale", type=float, default=1.0,
                     help="multiply every phase duration by this (a short episode; default 1 = as written)")
     ap.add_argument("--realtime", action="store_true", help="own 5 Hz clock (else: answer lockstep chunk requests)")
@@ -160,6 +175,8 @@ def main(argv=None) -> int:
     a = ap.parse_args(argv)
     arm = chunk_t.ARM_RIGHT if a.arm == "right" else chunk_t.ARM_LEFT
     script = Script(surface_z=a.surface_z, f1=a.f1, f2=a.f2)
+    if a.seed is not None:
+        script = script.varied(a.seed)
     pol = ScriptedPolicy(arm, a.tool, script if a.time_scale == 1.0 else script.scaled(a.time_scale))
     pol.die_at = a.die_at
     print(f"[scripted_policy] {a.arm} arm, tool {a.tool}, episode {pol.T['t_end']:.1f} s "
