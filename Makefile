@@ -6,6 +6,7 @@
 #   make train    every policy variant (base, TAO-Force, DePost, FVLMoE, ablations) on DATA (default out/demos)
 #                 into TRAIN_OUT (default out/train); NPROC=N runs it under torchrun; TRAIN_ARGS adds flags
 #   make train-synth  the same pipeline end to end on a small synthetic dataset (tiny preset, a few minutes)
+#   make fuzz     libFuzzer campaigns on every parser (clang build/fuzz), FUZZ_SECONDS each (fuzz/README.md)
 # Set-up (apt packages, .venv with pinned versions, the project's packages installed editable) runs by itself the
 # first time and again when its inputs change.
 
@@ -14,10 +15,13 @@ ROOT  := $(abspath .)
 PY    := $(ROOT)/.venv/bin/python
 BUILD := $(ROOT)/build/release
 ASAN  := $(ROOT)/build/asan
+FUZZ  := $(ROOT)/build/fuzz
+FUZZ_SECONDS ?= 120
+FUZZ_TARGETS ?=
 JOBS  ?= $(shell nproc)
 CMAKE_ARGS := -G Ninja -DTAO_PYTHON=$(PY) -Wno-dev
 
-.PHONY: all setup build build-asan test bench run infer-lib train train-synth clean
+.PHONY: all setup build build-asan build-fuzz test bench run infer-lib train train-synth fuzz fuzz-merge clean
 all: build build-asan
 
 .stamps/setup: scripts/setup.sh pyproject.toml $(wildcard deps/*.txt) $(wildcard scripts/setup.d/*.sh)
@@ -59,6 +63,17 @@ train: infer-lib
 train-synth: infer-lib
 	@HF_HUB_OFFLINE=1 SVT_LOG=1 $(PY) -m host_policy.data.synthetic $(ROOT)/out/synth-demos --episodes-per-task 4 --frames 90
 	@$(MAKE) --no-print-directory train DATA=$(ROOT)/out/synth-demos TRAIN_OUT=$(ROOT)/out/synth-train TRAIN_ARGS="--preset tiny $(TRAIN_ARGS)"
+
+# The libFuzzer build: clang, every library instrumented for coverage + ASan + UBSan; only the fuzz targets are built.
+build-fuzz: setup
+	@CC=clang CXX=clang++ cmake -S . -B $(FUZZ) $(CMAKE_ARGS) -DCMAKE_BUILD_TYPE=RelWithDebInfo -DTAO_FUZZ=ON >/dev/null
+	@cmake --build $(FUZZ) -j $(JOBS) --target fuzz_targets
+
+fuzz: build-fuzz
+	@FUZZ_SECONDS=$(FUZZ_SECONDS) bash fuzz/run.sh campaign $(FUZZ) $(FUZZ_TARGETS)
+
+fuzz-merge: build-fuzz
+	@bash fuzz/run.sh merge $(FUZZ) $(FUZZ_TARGETS)
 
 clean:
 	rm -rf build

@@ -25,6 +25,7 @@ struct RobotSpec {
   std::map<std::string, double> locked;  // movable joints held at a value [rad|m]
   std::vector<double> q0;      // initial joint positions [rad], one per actuated joint (default 0)
   std::string material = "steel";        // material of every robot geom
+  std::string tool_material;   // material of the tool's geoms (an eraser's felt); "" = `material`
   Pose T_world_base = Pose::Identity();
 };
 
@@ -49,6 +50,7 @@ struct ObjectSpec {
   bool fixed = true;             // static (no body) or free rigid body
   double mass = 0.0;             // [kg] (free bodies; uniform density inertia)
   std::string material = "default";
+  Eigen::Vector3d colour{-1, -1, -1};  // what the cameras see [0..1]; negative: the material's, else render.default_colour
   PumpSpec pump;                 // kPump: base box of `size` at `pose`, head on top, moving along the pose's -z
 };
 
@@ -59,6 +61,72 @@ struct PerturbationSpec {
   Eigen::Vector3d xyz_sigma = Eigen::Vector3d::Zero();  // [m]
   Eigen::Vector3d force = Eigen::Vector3d::Zero();      // world frame [N]
   double t_start = 0.0, t_end = 0.0;                    // [s]
+};
+
+// One of a task's own parameters ([task.params], read and checked by the task: Task::configure): a number,
+// an array of numbers, an array of arrays of numbers (flattened row-major, `cols` per row), or a string.
+struct TaskParam {
+  std::vector<double> values;
+  size_t cols = 0;               // arrays of arrays: the row length; 0 otherwise
+  std::string text;
+  bool is_text = false;
+};
+
+// One entry of the ID randomisation ([[task.id]]) or of the OOD perturbation ([[task.ood]]), applied to the
+// scene before the world is built (tao/sim/variant.hpp). `params` are parameter paths ("object.pump.z",
+// "material.felt.mu", "task.wear_work", "robot.tool": sim_ode/README.md "Variants"); one value (drawn once
+// per entry: linked parameters move together) goes to each, times its gain (add only).
+struct VaryEntry {
+  enum class Op { kAdd = 0, kScale = 1, kSet = 2 };
+  std::vector<std::string> params;
+  std::vector<double> gains;     // one per param (default 1)
+  Op op = Op::kAdd;
+  double lo = 0.0, hi = 0.0;     // id: uniform in [lo, hi]; ood: lo = hi = the value
+  std::string text;              // ood: set a text parameter (a tool URDF, a material name)
+  bool is_text = false;
+};
+
+// The task the scene is (sim_ode/README.md "Tasks"): its process model and success criterion (tao/sim/task.hpp),
+// its instruction, and the conditions of its trials as data.
+struct TaskSpec {
+  std::string name;              // "" = none (a physics scene: the episode ends at its duration); task_names()
+  std::string instruction;       // the instruction text the policy gets
+  std::string firmware_tool;     // the tool the firmware's config names for this task (its TCP, gravity
+                                 // compensation); an OOD tool swap leaves it: the robot is not re-calibrated
+  std::map<std::string, TaskParam> params;  // [task.params]: the task's own parameters
+  std::vector<VaryEntry> id;     // [[task.id]]: the in-domain randomisation, drawn from the seed in file order
+  std::vector<VaryEntry> ood;    // [[task.ood]]: the out-of-domain perturbation, applied on top of id
+  // Set by apply_variant (variant.hpp): which variant the spec is and what was drawn ("param = value").
+  std::string variant = "nominal";
+  std::vector<std::string> conditions;
+};
+
+// A light of the cameras' scene ([[light]]; sim_ode/README.md "Cameras"). Its intensity over time:
+// I(t) = I * f(t), f(t) = 1 - depth * (1 - cos(2 pi hz t + phase)) / 2 (between 1 and 1 - depth: a lamp that
+// dims by `depth` at `hz`, the paper's "flickering light"); hz and depth are each drawn uniformly from their
+// [lo, hi] range by the seed (lo == hi: fixed), the phase uniformly from [0, 2 pi) (render/lights.hpp: draw order).
+struct LightSpec {
+  bool point = false;                          // false: directional; true: a point light at `xyz` (no fall-off)
+  Eigen::Vector3d direction{0.3, 0.2, -1.0};   // directional: the direction the light travels (world), normalised
+  Eigen::Vector3d xyz{0.5, 0.0, 2.0};          // point: position [m], world
+  Eigen::Vector3d colour{1, 1, 1};             // [0..1]
+  double diffuse = 0.65;                       // Lambert term of this light [-]
+  double ambient = 0.25;                       // its share of the ambient light [-] (it flickers with the light)
+  double specular = 0.1;                       // Blinn-Phong highlight [-]
+  double flicker_hz[2] = {0, 0};               // [Hz] range; 0: steady
+  double flicker_depth[2] = {0, 0};            // [-] range in [0, 1]
+};
+
+// What the cameras see beyond the objects' colours ([render], [[light]]); only the renderer reads it.
+struct RenderSpec {
+  std::string cameras;                          // intrinsics file (absolute) or "": cameras.toml beside the URDF
+  Eigen::Vector3d background{0.62, 0.66, 0.70}; // clear colour [0..1]
+  bool floor = true;                            // a floor plane (visual only: the physics has none)
+  double floor_z = -0.225;                      // [m] world: the bottom of the G1's base
+  Eigen::Vector3d floor_colour{0.45, 0.42, 0.38};
+  Eigen::Vector3d default_colour{0.6, 0.6, 0.6};  // objects and links without a colour
+  std::map<std::string, Eigen::Vector3d> material_colour;  // [[material]] colour, by material name
+  std::vector<LightSpec> lights;                // empty: a key light from above-front and a fill light
 };
 
 struct SceneSpec {
@@ -79,14 +147,20 @@ struct SceneSpec {
   std::vector<MaterialPair> pairs;
   std::vector<ObjectSpec> objects;
   std::vector<PerturbationSpec> perturbations;
+  TaskSpec task;
+  RenderSpec render;
   double duration_s = 10.0;      // episode limit [s]
   bool end_on_outcome = true;    // end the episode at the first success/failure event
   int cmd_timeout_cycles = 20;   // robot side: consecutive cycles without a command before the timeout fault
   double lockstep_timeout_s = 1.0;  // lockstep: wall time to wait for one command before faulting [s]
 };
 
-// Read a scene file. False with a message (file:line where known) on a missing file, bad TOML, unknown
-// keys' wrong types or out-of-range values; *out is then unspecified.
+// Read a scene file. False with a message ("<file>: <key>: <problem>", or file:line:col for bad TOML) on a
+// missing file, non-ASCII bytes, bad TOML, unknown keys, wrong types or out-of-range values; *out is then
+// unspecified.
 bool load_scene(const std::string& path, SceneSpec* out, std::string* err);
+// The same from the file's text (fuzzing, tests): `path` names it in messages and is what relative paths in
+// it resolve against.
+bool load_scene_text(const std::string& text, const std::string& path, SceneSpec* out, std::string* err);
 
 }  // namespace tao::sim
