@@ -97,23 +97,33 @@ def test_two_lockstep_runs_with_the_same_seed_give_identical_logs(lockstep):
 
 
 def test_the_batched_telemetry_carries_every_cycle_once_in_order_and_the_network_saw_the_log(lockstep):
-    """TAO_TELEMETRY_RIGHT goes out in batches (--telemetry-batch, default 10): the samples of the firmware's
-    log must be every cycle of the episode exactly once, in order, with seq +1 per sample; and what lcm-logger
-    received over LCM must be the same messages."""
+    """TAO_TELEMETRY_RIGHT goes out in batches (--telemetry-batch, default 10, cut short before each state):
+    the samples of the firmware's log must be every cycle of the episode exactly once, in order, with seq +1 per
+    sample; every state must come after the sample of its own cycle (the policy's wrench history); and what
+    lcm-logger received over LCM must be the same messages."""
     import lcm
-    from tao import telemetry_batch_t
+    from tao import state_t, telemetry_batch_t
     tel = telemetry(lockstep[0])
     assert np.array_equal(tel.cycle, np.arange(12500)), "the default episode is 12.5 s at 1 kHz"
-    fw_msgs = [e.data for e in lcm.EventLog(os.path.join(lockstep[0][0], "firmware.lcmlog"), "r")
-               if e.channel == "TAO_TELEMETRY_RIGHT"]
+    events = [e for e in lcm.EventLog(os.path.join(lockstep[0][0], "firmware.lcmlog"), "r")
+              if e.channel in ("TAO_TELEMETRY_RIGHT", "TAO_STATE_RIGHT")]
+    fw_msgs = [e.data for e in events if e.channel == "TAO_TELEMETRY_RIGHT"]
     net_msgs = [e.data for e in lcm.EventLog(os.path.join(lockstep[0][0], "all.lcmlog"), "r")
                 if e.channel == "TAO_TELEMETRY_RIGHT"]
-    assert len(fw_msgs) == 1250 and net_msgs == fw_msgs
+    assert net_msgs == fw_msgs
     batches = [telemetry_batch_t.decode(d) for d in fw_msgs]
-    assert [b.seq for b in batches] == list(range(1250))
+    assert [b.seq for b in batches] == list(range(len(batches)))
     seqs = [m.seq for b in batches for m in b.samples]
     assert seqs == list(range(12500))
-    assert all(b.utime == b.samples[-1].utime and b.num_samples == 10 for b in batches)
+    assert all(b.utime == b.samples[-1].utime and 1 <= b.num_samples <= 10 for b in batches)
+    # 10 per batch, plus one short cut per state (k % 33 == 0) that does not fall on a batch boundary
+    assert len(batches) < 1250 + 12500 // 33 + 2
+    last_sample = -1
+    for e in events:
+        if e.channel == "TAO_TELEMETRY_RIGHT":
+            last_sample = telemetry_batch_t.decode(e.data).samples[-1].cycle
+        else:
+            assert state_t.decode(e.data).cycle == last_sample, "a state went out before its cycle's telemetry"
 
 
 def test_a_lockstep_run_replays_bit_exactly(lockstep):

@@ -178,6 +178,9 @@ static void handle_out(io_lcm_t *io, const io_out_t *o) {
     case IO_OUT_STATE: {
       const io_state_t *s = &o->u.state;
       int a = s->head.arm >= 0 && s->head.arm < IO_NARMS ? s->head.arm : 0;
+      /* The telemetry up to this state's cycle goes out before it (a short batch): a policy that answers the
+       * state (lockstep: the firmware waits for it right after this) has the wrench history up to its cycle. */
+      emit_telemetry(io, a);
       tao_state_t m = {.utime = o->utime, .seq = io->seq_state[a]++, .cycle = s->head.cycle, .arm = s->head.arm,
                        .num_joints = TAO_KIN_NJ, .q = (double *)s->q, .qd = (double *)s->qd,
                        .q_cmd = (double *)s->q_cmd, .gate = s->head.gate, .mode = s->head.mode,
@@ -190,8 +193,8 @@ static void handle_out(io_lcm_t *io, const io_out_t *o) {
       break;
     }
     case IO_OUT_TELEMETRY: {
-      /* Collected here, off the control loop; a full batch goes out as one message (count-based, so the
-       * batches, like everything in the log, depend on the cycles alone). */
+      /* Collected here, off the control loop; a full batch goes out as one message (count-based and cut at each
+       * state, so the batches, like everything in the log, depend on the cycles alone). */
       const io_telemetry_t *t = &o->u.telemetry;
       int a = t->head.arm >= 0 && t->head.arm < IO_NARMS ? t->head.arm : 0;
       io->telem_buf[a][io->telem_n[a]] = *t;
