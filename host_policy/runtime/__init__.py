@@ -1,6 +1,6 @@
 """The policy runtime: the chunk-source process interface (chunk_source.py) that every policy runs behind, and
-its implementations: the scripted press (scripted.py, on position IK from arm_ik.py); the learned policy's node
-comes next. Imports no torch."""
-from .chunk_source import FRAME_PERIOD_US, NUM_JOINTS, Policy, Prediction, check_state, make_chunk, serve
+its implementations: the scripted press (scripted.py, on position IK from arm_ik.py) and the learned policy's
+node (policy_node.py: a trained bundle behind the same interface, torch or the C engine). Imports no torch."""
+from .chunk_source import FRAME_PERIOD_US, NUM_JOINTS, NoChunk, Policy, Prediction, check_state, make_chunk, serve
 
-__all__ = ["FRAME_PERIOD_US", "NUM_JOINTS", "Policy", "Prediction", "check_state", "make_chunk", "serve"]
+__all__ = ["FRAME_PERIOD_US", "NUM_JOINTS", "NoChunk", "Policy", "Prediction", "check_state", "make_chunk", "serve"]
