@@ -3,6 +3,7 @@
 #   make test     every test: C/C++ (ctest, release and ASan+UBSan), Python (pytest), the QEMU vcan harness
 #   make bench    the benchmarks; each prints p50/p99/p99.9/max
 #   make run      one full emulated episode on the embedded default; prints where plots and logs are
+#                 (POLICY=<name>.taow: the trained policy on POLICY_TASK, default pump; see the run target)
 #   make train    every policy variant (base, TAO-Force, DePost, FVLMoE, ablations) on DATA (default out/demos)
 #                 into TRAIN_OUT (default out/train); NPROC=N runs it under torchrun; TRAIN_ARGS adds flags
 #   make train-synth  the same pipeline end to end on a small synthetic dataset (tiny preset, a few minutes)
@@ -43,8 +44,15 @@ test: build build-asan
 bench: build
 	@bash scripts/run_bench.sh
 
+# make run POLICY=<name>.taow [BACKEND=c|torch] [POLICY_TASK=pump] [POLICY_SEED=1]: a trained policy (the policy
+# node) performs the task, lockstep HIL, cameras on; RUN_ARGS adds tools/hil_run.py flags. No POLICY: the default.
+POLICY      ?=
+BACKEND     ?= c
+POLICY_TASK ?= pump
+POLICY_SEED ?= 1
+RUN_ARGS    ?=
 run: build
-	@bash scripts/run.sh
+	@bash scripts/run.sh $(if $(POLICY),--task $(POLICY_TASK) --variant id --seed $(POLICY_SEED) --policy $(POLICY) --backend $(BACKEND)) $(RUN_ARGS)
 
 # Training needs the C engine only (the export's C-vs-torch parity check): configure the release tree, build one target.
 DATA      ?= $(ROOT)/out/demos

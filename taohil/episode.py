@@ -9,6 +9,8 @@ tools/hil_run.py (`make run`).
                                            a task of the paper (sim_ode/scenes/tasks/<task>.toml) under its ID
                                            conditions drawn from the seed (or OOD), run by the task's expert
                                            (tao_experts.<task>) unless --policy names another chunk source
+    tools/hil_run.py --task pump --seed 3 --policy out/train/tao_force.taow [--backend c|torch]
+                                           the same episode driven by a trained policy (the policy node)
 
 It starts the processes (policy, lcm-logger, firmware, emulator, in that order: each waits for the next),
 watches them, stops all of them as soon as one fails, and writes into --out:
@@ -184,9 +186,22 @@ def sim_argv(a, scene: str, out_dir: str, arm: str = "right") -> list[str]:
         ["--cameras", sim_cameras(a, arm)]
 
 
+def is_weights(policy: str | None) -> bool:
+    """--policy names a trained bundle (<name>.taow) rather than a chunk-source module."""
+    return bool(policy) and (policy.endswith(".taow") or os.path.isfile(policy))
+
+
 def policy_argv(a, out_dir: str) -> list[str]:
-    """The chunk source: --policy MODULE (python -m), default the task's expert or the scripted press."""
+    """The chunk source: --policy MODULE (python -m), or --policy WEIGHTS (the learned policy's node,
+    host_policy.runtime.policy_node, on --backend); default the task's expert or the scripted press."""
     task = scene_task(a.scene).get("name")
+    if is_weights(a.policy):
+        argv = [sys.executable, "-m", "host_policy.runtime.policy_node", "--arm", "right",
+                "--weights", os.path.abspath(a.policy), "--backend", a.backend, "--seed", str(a.seed),
+                "--stats", os.path.join(out_dir, "policy_stats.json")]
+        argv += ["--task", task] if task else ["--instruction", ""]
+        argv += ["--die-at", str(a.policy_die_at)] if a.policy_die_at is not None and not a.restarted else []
+        return argv + (["--realtime"] if a.realtime else []) + a.policy_arg
     module = a.policy or (f"tao_experts.{task}" if task else "host_policy.runtime.scripted")
     argv = [sys.executable, "-m", module, "--arm", "right", "--tool", a.tool]
     if module.startswith("tao_experts."):
@@ -245,6 +260,7 @@ def run(a) -> dict:
         killed = set()
         if a.policy_die_at is not None:
             killed.add("policy")  # it kills itself at that episode time: its death is expected
+        policy_down_at = None
         while True:
             time.sleep(0.05)
             now = time.monotonic() - t_sim
@@ -252,6 +268,16 @@ def run(a) -> dict:
                 if at is not None and now >= at and name not in killed:
                     next(p for p in procs if p.name == name).p.kill()
                     killed.add(name)
+            if a.restart_policy_after is not None and not a.restarted and "policy" in killed:
+                # A supervisor's restart of the dead chunk source, once, after a delay (fault tests).
+                old = next(p for p in procs if p.name == "policy")
+                if old.poll() is not None:
+                    policy_down_at = now if policy_down_at is None else policy_down_at
+                    if now - policy_down_at >= a.restart_policy_after:
+                        a.restarted = True
+                        os.replace(os.path.join(out, "policy.out"), os.path.join(out, "policy-1.out"))
+                        procs[procs.index(old)] = Proc("policy", policy_argv(a, out), out, env)
+                        killed.discard("policy")
             if sim.poll() is not None and "sim" not in killed:
                 if sim.poll() != 0:
                     status = {"ok": False, "failed": "sim", "reason": f"emulator exited {sim.poll()}"}
@@ -262,7 +288,7 @@ def run(a) -> dict:
                 status = {"ok": False, "failed": dead[0].name, "reason": f"{dead[0].name} exited {dead[0].poll()}"}
                 break
             kills = [v for v in (a.kill_policy_at, a.kill_sim_at) if v is not None]
-            if kills and now >= max(kills) + a.linger:
+            if kills and now >= max(kills) + a.linger and a.restart_policy_after is None:
                 break
             if now > a.timeout:
                 status = {"ok": False, "failed": "runner", "reason": f"episode did not end within {a.timeout} s"}
@@ -296,7 +322,8 @@ def summarize(a, status: dict) -> dict:
     outcome = read_outcome(os.path.join(out, "all.lcmlog"))
     if outcome is not None:
         summary["outcome"] = outcome
-        summary["policy"] = a.policy or f"tao_experts.{outcome['task']}"
+        summary["policy"] = (f"{a.policy} ({a.backend})" if is_weights(a.policy)
+                             else a.policy or f"tao_experts.{outcome['task']}")
     if os.path.exists(log_path):
         log = hil_log.read(log_path)
         with open(a.config, "rb") as f:
@@ -389,8 +416,14 @@ def main(argv=None) -> int:
     ap.add_argument("--variant", choices=["id", "ood", "nominal"], default="id",
                     help="a task's conditions: in-domain drawn from --seed (default), out-of-domain, or as written")
     ap.add_argument("--policy", default=None,
-                    help="chunk source module (python -m MODULE --arm ...); default: the task's expert "
+                    help="chunk source module (python -m MODULE --arm ...), or a trained policy's weights "
+                         "(<name>.taow: the learned policy's node); default: the task's expert "
                          "tao_experts.<task>, or host_policy.runtime.scripted without a task")
+    ap.add_argument("--backend", choices=["c", "torch"], default="c",
+                    help="--policy WEIGHTS: run the network on the C engine (default) or in torch")
+    ap.add_argument("--restart-policy-after", type=float, default=None,
+                    help="after the policy died (--kill-policy-at, --policy-die-at), start it again once, "
+                         "this many wall seconds later")
     ap.add_argument("--policy-arg", action="append", default=[], help="extra argument of the right arm's chunk source (repeatable), e.g. --policy-arg=--time-scale=0.1")
     ap.add_argument("--expert-seed", type=int, default=None, help="the expert's variation seed (default --seed)")
     ap.add_argument("--mistake", default=None, help="the expert's deliberately wrong motion (tests; tao_experts)")
@@ -417,6 +450,9 @@ def main(argv=None) -> int:
     ap.add_argument("--cameras", default="all",
                     help="cameras the emulator renders and publishes: all (default), off, or names (head,wrist_right)")
     a = ap.parse_args(argv)
+    a.restarted = False
+    if a.policy and is_weights(a.policy) and not os.path.isfile(a.policy):
+        ap.error(f"--policy {a.policy}: no such weight file")
     if a.task and not os.path.exists(task_scene(a.task)):
         ap.error(f"--task {a.task}: no scene {task_scene(a.task)} yet")
     a.scene = a.scene or (task_scene(a.task) if a.task else DEFAULT_SCENE)
