@@ -116,6 +116,7 @@ def serve(policy: Policy, arm: int, url: str = LCM_URL, realtime: bool = False, 
     seq = [0]
     ev_seq = [0]
     latency: list[float] = []  # state received -> chunk published [s]
+    cpu: list[float] = []  # this thread's CPU time for it [s]: the cost, whatever the machine's load
     no_chunk: dict[str, int] = {}
 
     answered: dict[int, bytes | None] = {}  # lockstep: observation cycle -> the chunk sent for it (None: refused)
@@ -132,20 +133,26 @@ def serve(policy: Policy, arm: int, url: str = LCM_URL, realtime: bool = False, 
         log(f"[chunk_source] {e.text}")
 
     def publish(state: state_t, utime: int, t_rx: float) -> bytes | None:
+        c0 = time.thread_time()
         try:
             pred = policy.predict(state)
         except NoChunk as e:
             refuse(state, str(e))
             return None
-        seq[0] += 1
+        # +1 per chunk, and above the seq the firmware executes (state.chunk_seq): a restarted source goes on
+        # from its predecessor's numbers instead of having its first chunks rejected as repeats.
+        seq[0] = max(seq[0], int(state.chunk_seq)) + 1
         data = make_chunk(pred, state, seq[0], utime, policy.model_id).encode()
         lc.publish(f"TAO_CHUNK_{name}", data)
         latency.append(time.monotonic() - t_rx)
+        cpu.append(time.thread_time() - c0)
         return data
 
     rejected = {"decode": 0, "size": 0, "nonfinite": 0, "time": 0}
     last_utime = [None]
     last_reject = [""]
+    request: list[tuple[state_t, float] | None] = [None]  # lockstep: the newest request not yet answered
+    skipped = [0]
 
     def on_state(channel, data):
         t_rx = time.monotonic()
@@ -165,17 +172,27 @@ def serve(policy: Policy, arm: int, url: str = LCM_URL, realtime: bool = False, 
             return
         last_utime[0] = s.utime
         if s.chunk_request and not realtime:
-            # Lockstep: answer this very observation, with a deterministic utime. A repeated request (the
-            # firmware re-sends when an answer is late or lost) gets the identical bytes again; one that was
-            # refused stays refused (its inputs were waited for already: the firmware's watchdog takes over).
-            if s.cycle in answered:
-                if answered[s.cycle] is not None:
-                    lc.publish(f"TAO_CHUNK_{name}", answered[s.cycle])
-            else:
-                answered.clear()
-                answered[s.cycle] = publish(s, s.utime, t_rx)
+            if request[0] is not None and request[0][0].cycle != s.cycle:
+                skipped[0] += 1  # a newer request came in before this one was answered: it is moot
+            request[0] = (s, t_rx)
         with lock:
             latest[0] = (s, t_rx)
+
+    def answer_request() -> None:
+        # Lockstep: answer the newest request's very observation, with a deterministic utime. A repeated
+        # request (the firmware re-sends when an answer is late or lost) gets the identical bytes again; one
+        # that was refused stays refused (its inputs were waited for already: the firmware's watchdog takes
+        # over). Only the newest pending request is answered: the firmware waits for one at a time, so there
+        # is a backlog only when it ran on without us (the source restarted or was too slow), and answering
+        # each stale request in turn would keep us behind it.
+        s, t_rx = request[0]
+        request[0] = None
+        if s.cycle in answered:
+            if answered[s.cycle] is not None:
+                lc.publish(f"TAO_CHUNK_{name}", answered[s.cycle])
+        else:
+            answered.clear()
+            answered[s.cycle] = publish(s, s.utime, t_rx)
 
     lc.subscribe(f"TAO_STATE_{name}", on_state)
     log(f"[chunk_source] {policy.model_id}: listening on TAO_STATE_{name}, answering on TAO_CHUNK_{name}")
@@ -185,10 +202,14 @@ def serve(policy: Policy, arm: int, url: str = LCM_URL, realtime: bool = False, 
     try:
         while (t_end is None or time.monotonic() < t_end) and not stop.is_set():
             try:
-                lc.handle_timeout(2)
+                if lc.handle_timeout(2) > 0:
+                    while lc.handle_timeout(0) > 0:  # everything already queued, so that the newest request
+                        pass                          # is the one answered
             except OSError:  # EINTR: the signal that set `stop`
                 if not stop.is_set():
                     raise
+            if request[0] is not None:
+                answer_request()
             if realtime and time.monotonic() >= next_t:
                 next_t += period
                 with lock:
@@ -207,10 +228,11 @@ def serve(policy: Policy, arm: int, url: str = LCM_URL, realtime: bool = False, 
     lat = percentiles_ms(latency)
     lat_text = (f"latency state -> chunk p50 {lat['p50']:.2f} ms, p99 {lat['p99']:.2f} ms, max {lat['max']:.2f} ms"
                 if lat["n"] else "no latency figures")
-    log(f"[chunk_source] {policy.model_id}: {seq[0]} chunks sent on TAO_CHUNK_{name}; {lat_text}; "
-        f"states rejected {rejected}; observations refused {no_chunk or 0}")
+    log(f"[chunk_source] {policy.model_id}: {len(latency)} chunks sent on TAO_CHUNK_{name}; {lat_text}; "
+        f"states rejected {rejected}; observations refused {no_chunk or 0}; stale requests skipped {skipped[0]}")
     if stats_path:
         with open(stats_path, "w") as f:
-            json.dump({"model_id": policy.model_id, "chunks": seq[0], "latency_ms": lat, "rejected": rejected,
-                       "no_chunk": no_chunk}, f, indent=1)
-    return seq[0]
+            json.dump({"model_id": policy.model_id, "chunks": len(latency), "last_seq": seq[0], "latency_ms": lat,
+                       "cpu_ms": percentiles_ms(cpu), "rejected": rejected, "no_chunk": no_chunk,
+                       "stale_requests_skipped": skipped[0]}, f, indent=1)
+    return len(latency)
