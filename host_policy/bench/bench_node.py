@@ -7,7 +7,8 @@ host_policy.runtime.untrained) and the emulator's camera size (96 x 96, urdf/cam
 the firmware and the emulator (host_policy.runtime.loopback): per request the 1 kHz telemetry up to the cycle,
 three camera frames, then the state; it times
   round trip   state published -> chunk received here (both LCM hops included: an upper bound), and
-  in the node  state received -> chunk published (the node's own figure, from its --stats file).
+  in the node  state received -> chunk published (the node's own figure, from its --stats file), and the
+               CPU time of it (the node's thread: what a chunk costs, independent of how busy the machine is).
 Run inside scripts/netns.sh (make bench does)."""
 from __future__ import annotations
 
@@ -66,8 +67,9 @@ def main(argv=None) -> int:
             rtt, stats = run(weights, backend, a.n, a.warmup, os.path.join(tmp, f"{backend}.json"))
             node = stats["latency_ms"]
             print(line(f"{backend}: round trip", rtt))
-            print(f"{backend + ': in the node':<28} p50 {node['p50']:7.3f} ms  p99 {node['p99']:7.3f} ms  "
-                  f"max {node['max']:7.3f} ms  (n={node['n']}, warm-up included)")
+            for what, d in (("in the node", node), ("its CPU time", stats["cpu_ms"])):
+                print(f"{backend + ': ' + what:<28} p50 {d['p50']:7.3f} ms  p99 {d['p99']:7.3f} ms  "
+                      f"max {d['max']:7.3f} ms  (n={d['n']}, warm-up included)")
             if backend == "c":
                 p99 = float(np.percentile(rtt, 99))
                 met = p99 <= TARGET_P99_MS

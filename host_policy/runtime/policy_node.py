@@ -51,6 +51,7 @@ TELEMETRY_WAIT_RT_S = 0.02  # real time: the telemetry up to k precedes the stat
 MAX_IMAGE_LAG = 100  # real time: newest camera frame at most this many cycles older than the state (3 frames)
 KEEP_SAMPLES = 4096  # telemetry samples kept (4 s at 1 kHz)
 KEEP_FRAMES = 16  # frames kept per camera
+RECV_BUF_BYTES = 4 << 20  # the inputs' socket receive buffer (capped by net.core.rmem_max)
 
 
 def chunk_seed(episode_seed: int, cycle: int) -> int:
@@ -113,9 +114,11 @@ class NodeInputs:
             self.last_error = f"{channel}: {e}"
 
     def start(self, url: str = LCM_URL) -> "NodeInputs":
-        lc = lcm.LCM(url)
+        # Three 96x96 frames arrive in one burst per 33 ms: LCM's default per-subscription queue (30 messages,
+        # the excess silently dropped) and socket buffer lose some on a busy machine; neither bound here.
+        lc = lcm.LCM(f"{url}{'&' if '?' in url else '?'}recv_buf_size={RECV_BUF_BYTES}")
         for ch in self.channels():
-            lc.subscribe(ch, self.feed)
+            lc.subscribe(ch, self.feed).set_queue_capacity(0)  # 0: unbounded
 
         def loop():
             while not self._stop:
