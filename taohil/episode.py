@@ -337,6 +337,13 @@ def summarize(a, status: dict) -> dict:
         summary["plots"] = plots.make_plots(log, out)
         summary["digest"] = hil_log.record_digest(log_path)[0]
     all_log = os.path.join(out, "all.lcmlog")
+    stats_path = os.path.join(out, "policy_stats.json")
+    if is_weights(a.policy) and os.path.exists(stats_path):  # the policy node's chunk count, latency, refusals
+        with open(stats_path) as f:
+            summary["policy_node"] = json.load(f)
+        if os.path.exists(log_path) and os.path.exists(all_log):
+            p = plots.plot_contact(log, all_log, "RIGHT", os.path.join(out, "contact_right.png"))
+            summary.setdefault("plots", []).extend([p] if p else [])
     if a.cameras != "off" and os.path.exists(all_log):
         cams = camera_summary(all_log, out, f"{summary['mode']}, seed {a.seed}, {os.path.basename(a.scene)}")
         summary["cameras"] = cams
@@ -393,6 +400,13 @@ def render(s: dict) -> str:
         lines.append(f"  io: chunks ok {io['chunks_ok']}, rejected decode/size/nonfinite/range/time/overflow "
                      f"{io['rej_decode']}/{io['rej_size']}/{io['rej_nonfinite']}/{io['rej_range']}/"
                      f"{io['rej_time']}/{io['rej_overflow']}; CAN ok {io['can_rx_ok']} bad {io['can_rx_bad']}")
+    if "policy_node" in s:
+        n = s["policy_node"]
+        lat, cpu = n["latency_ms"], n.get("cpu_ms", {})
+        lines.append(f"  policy node {n['model_id']}: {n['chunks']} chunks"
+                     + (f", latency state -> chunk p50 {lat['p50']:.1f} ms p99 {lat['p99']:.1f} ms (CPU p50 "
+                        f"{cpu['p50']:.1f} ms)" if lat.get("n") and cpu.get("n") else "")
+                     + (f"; refused {n['no_chunk']}" if n["no_chunk"] else ""))
     if "cameras" in s:
         per = s["cameras"]["per_camera"]
         lines.append("  cameras: " + ", ".join(f"{c} {v['frames']} frames (cycles {v['first_cycle']}..{v['last_cycle']}, "

@@ -73,6 +73,34 @@ def plot_transitions(tel: hil_log.Telemetry, arm: str, path: str, half_s: float 
     return path
 
 
+def plot_contact(log: hil_log.FirmwareLog, all_log: str, arm: str, path: str) -> str | None:
+    """A learned policy's predicted contact probability p_c (of each chunk, from the cycle the core took it in)
+    against the emulator's task-relevant contact truth c_t (TAO_SIM_TRUTH in all_log), the gate shaded."""
+    import lcm
+    from tao import sim_truth_t
+    tel = log.telemetry.get(arm)
+    if tel is None or len(tel.t) < 2 or not log.chunks:
+        return None
+    truth = [sim_truth_t.decode(ev.data) for ev in lcm.EventLog(all_log, "r") if ev.channel == "TAO_SIM_TRUTH"]
+    fig, ax = plt.subplots(figsize=(10, 3.5))
+    t0 = tel.t[0]
+    shade_gate(ax, tel.t - t0, tel.gate)
+    ax.step([c.utime * 1e-6 - t0 for c in log.chunks], [c.chunk.p_contact for c in log.chunks], where="post",
+            lw=1.2, label="predicted contact probability $p_c$ (per chunk)")
+    if truth:
+        ax.plot([m.utime * 1e-6 - t0 for m in truth], [float(m.task_contact) for m in truth], lw=0.9, ls="--",
+                label="emulator contact truth $c_t$")
+    ax.set_ylim(-0.05, 1.05)
+    ax.set_xlabel("firmware time [s]")
+    ax.set_title(f"{arm} arm: the policy's p_c vs the task's contact truth; shaded: contact gate g = 1")
+    ax.grid(alpha=0.3)
+    ax.legend(loc="upper right", fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
 def make_plots(log: hil_log.FirmwareLog, out_dir: str) -> list[str]:
     os.makedirs(out_dir, exist_ok=True)
     paths = []
