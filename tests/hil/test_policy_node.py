@@ -3,7 +3,8 @@
 
 The network is an untrained bundle (random weights of a fixed seed, synthetic-data normalisation:
 host_policy.runtime.untrained): what is tested is the plumbing (observation, noise seeding, chunks, replay,
-faults), not the skill."""
+faults), not the skill: its normalisation is centred on the scene's start pose, so its chunks are about that
+pose +- 0.1 rad."""
 import json
 import os
 
@@ -11,22 +12,26 @@ import lcm
 import numpy as np
 import pytest
 
-from hil_helpers import run_episode
+from hil_helpers import ROOT, run_episode
 from host_policy.model.bundle import TrainedPolicy
 from host_policy.runtime.chunk_source import make_chunk
 from host_policy.runtime.policy_node import LearnedPolicy, lockstep_observations, task_instruction
-from host_policy.runtime.untrained import export_untrained
+from host_policy.runtime.untrained import export_untrained, scene_q0
 from tao import chunk_t, event_t
 from taohil import hil_log, replay
 
 SEED = 3
 DURATION = "3.0"  # [s] simulated: 15 chunk requests
 EV_MODE, MODE_HOLD, MODE_RUN = 2, 1, 2
+LATENCY_CYCLES = 50  # the firmware's --policy-latency-ms default
 
 
 @pytest.fixture(scope="module")
 def weights(tmp_path_factory):
-    return export_untrained(str(tmp_path_factory.mktemp("untrained")), "tiny", seed=0)
+    # joint statistics centred on the pump scene's start pose: the untrained chunks stay near it, inside the
+    # joint limits, so the core takes them (host_policy/runtime/untrained.py)
+    return export_untrained(str(tmp_path_factory.mktemp("untrained")), "tiny", seed=0,
+                            q_centre=scene_q0(os.path.join(ROOT, "sim_ode", "scenes", "tasks", "pump.toml")))
 
 
 def episode(out, weights, *args):
@@ -63,10 +68,14 @@ def test_the_learned_policy_drives_a_lockstep_episode_with_the_cameras_on(runs):
     log = hil_log.read(os.path.join(out, "firmware.lcmlog"))
     requests = sorted({s.cycle for s in log.states["RIGHT"] if s.chunk_request})
     consumed = [c for c in log.chunks if c.chunk.model_id.startswith("untrained-c-")]
-    assert len(requests) >= 14 and len(consumed) == len(requests), (len(requests), len(consumed))
-    assert [c.chunk.obs_cycle for c in consumed] == requests, "each request answered by its own observation"
+    last_cycle = int(log.telemetry["RIGHT"].cycle[-1])
+    # each request answered by its own observation; a chunk enters the core 50 cycles after it (the firmware's
+    # simulated inference latency), so the last request's may fall after the episode's end
+    want = [r for r in requests if r + LATENCY_CYCLES <= last_cycle]
+    assert len(want) >= 14 and [c.chunk.obs_cycle for c in consumed] == want, (requests, len(consumed))
     stats = json.load(open(os.path.join(out, "policy_stats.json")))
     assert stats["chunks"] == len(requests) and not stats["no_chunk"], stats
+    assert os.path.exists(os.path.join(out, "contact_right.png"))
     assert stats["latency_ms"]["n"] == len(requests)
     assert MODE_RUN in set(log.telemetry["RIGHT"].mode.tolist()), "the firmware ran the policy's chunks"
 
@@ -115,12 +124,12 @@ def test_a_node_killed_mid_run_makes_the_firmware_hold_and_a_restarted_node_resu
     # Dies at the first request at or after 1.2 s; the firmware's watchdog gives up waiting after 0.5 s wall and
     # runs on, the chunk goes stale -> HOLD; the runner starts a fresh node 1 s after the death.
     rc, text, summary = episode(tmp_path, weights, "--policy-die-at", "1.2", "--restart-policy-after", "1.0",
-                                "--chunk-wait-ms", "500", "--duration", "30")
+                                "--chunk-wait-ms", "500", "--duration", "20", "--timeout", "280")
     assert rc == 0, text
     log = hil_log.read(os.path.join(str(tmp_path), "firmware.lcmlog"))
     chunks = log.chunks  # rec_chunk_t: .cycle consumed by the core, .chunk.obs_cycle the observation
     assert chunks
-    gap = max(range(1, len(chunks)), key=lambda i: chunks[i].cycle - chunks[i - 1].cycle)
+    gap = next(i for i in range(1, len(chunks)) if chunks[i].chunk.obs_cycle - chunks[i - 1].chunk.obs_cycle > 198)
     last, first_back = chunks[gap - 1], chunks[gap]
     assert 1000 <= last.chunk.obs_cycle < 1200 <= last.chunk.obs_cycle + 198, "the death at the 1.2 s request"
     holds = [e for e in log.events if e.kind == EV_MODE and e.mode_to == MODE_HOLD
