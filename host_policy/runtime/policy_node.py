@@ -16,8 +16,9 @@ the code and numbers training used (the demonstration recorder assembles its fra
 Lockstep (the state carries chunk_request): the node waits (bounded, --input-timeout) for exactly cycle k's
 images and telemetry, and samples the flow-matching noise from ``chunk_seed(episode seed, k)``: a run with a
 given seed is a function of the seed alone, bit for bit (tools/replay.py, two runs compare identical).
-Real time: the newest images no older than --max-image-lag cycles and the telemetry up to k; the noise seed is
-the same function of (seed, k); chunk latency (state received -> chunk published) is logged at exit.
+Real time: each camera's newest frame, arrived at most 100 ms ago (the emulator's cycles run on its own clock, not
+the firmware's), and the telemetry up to k; the noise seed is the same function of (seed, k); chunk latency
+(state received -> chunk published) is logged at exit.
 
 Bad input publishes nothing (the firmware's own watchdog then holds the arm) and says why on TAO_POLICY_EVENT:
 a camera without its frame, a telemetry gap, a non-finite wrench or state, a stale state, a non-finite output.
@@ -48,7 +49,7 @@ from .chunk_source import ARM_NAMES, NoChunk, Policy, Prediction, serve
 INPUT_TIMEOUT_S = 1.0  # lockstep: how long a request waits for its cycle's images and telemetry [s]
                        # (below hil_run's --chunk-wait-ms 3000: a refusal happens before the firmware gives up)
 TELEMETRY_WAIT_RT_S = 0.02  # real time: the telemetry up to k precedes the state; allow for the other socket [s]
-MAX_IMAGE_LAG = 100  # real time: newest camera frame at most this many cycles older than the state (3 frames)
+MAX_IMAGE_AGE_S = 0.1  # real time: the newest frame of each camera arrived at most this long ago [s] (3 frames)
 KEEP_SAMPLES = 4096  # telemetry samples kept (4 s at 1 kHz)
 KEEP_FRAMES = 16  # frames kept per camera
 RECV_BUF_BYTES = 4 << 20  # the inputs' socket receive buffer (capped by net.core.rmem_max)
@@ -79,6 +80,7 @@ class NodeInputs:
         self.cam_channels = {camera.CHANNELS[c]: c for c in self.cameras}
         self.wrench: OrderedDict[int, np.ndarray] = OrderedDict()
         self.frames: dict[str, OrderedDict[int, camera.Frame]] = {c: OrderedDict() for c in self.cameras}
+        self.rx_time: dict[str, float] = {}  # camera -> when its newest frame arrived (monotonic [s])
         self.keep_samples, self.keep_frames = keep_samples, keep_frames
         self.bad = 0  # undecodable messages
         self.last_error = ""
@@ -105,7 +107,9 @@ class NodeInputs:
                     raise ValueError(f"camera {f.camera!r} on {channel}")
                 with self._cv:
                     per = self.frames[f.camera]
+                    per.pop(f.cycle, None)  # a re-sent cycle becomes the newest
                     per[f.cycle] = f
+                    self.rx_time[f.camera] = time.monotonic()
                     while len(per) > self.keep_frames:
                         per.popitem(last=False)
                     self._cv.notify_all()
@@ -155,27 +159,34 @@ class NodeInputs:
                 cycle, ", ".join(f"{c} (newest {'none' if v is None else f'cycle {v}'})" for c, v in last.items()))
         return {c: f.rgb for c, f in got.items()}, ""
 
-    def _newest_images(self, cycle: int, max_lag: int) -> tuple[dict | None, str]:
-        out, bad = {}, []
+    def _newest_images(self, max_age_s: float) -> tuple[dict | None, str]:
+        # Real time: the emulator's cycles (its own clock) are not the firmware's, so freshness is judged by
+        # arrival: each camera's newest frame, received at most max_age_s ago.
+        out, bad, now = {}, [], time.monotonic()
         for c in self.cameras:
-            ks = [k for k in self.frames[c] if k <= cycle]
-            if not ks or cycle - max(ks) > max_lag:
-                bad.append(f"{c} ({'no frame' if not ks else f'newest cycle {max(ks)}'})")
+            per = self.frames[c]
+            if not per:
+                bad.append(f"{c} (no frame)")
+                continue
+            k = next(reversed(per))
+            age = now - self.rx_time[c]
+            if age > max_age_s:
+                bad.append(f"{c} (newest, cycle {k}, arrived {age * 1e3:.0f} ms ago)")
             else:
-                out[c] = self.frames[c][max(ks)].rgb
+                out[c] = per[k].rgb
         if bad:
-            return None, f"camera: no frame within {max_lag} cycles of cycle {cycle} from " + ", ".join(bad)
+            return None, f"camera: no frame in the last {max_age_s * 1e3:.0f} ms from " + ", ".join(bad)
         return out, ""
 
     def wait(self, cycle: int, exact_images: bool, timeout_s: float, tel_timeout_s: float | None = None,
-             max_lag: int = MAX_IMAGE_LAG) -> tuple[np.ndarray, dict]:
+             max_age_s: float = MAX_IMAGE_AGE_S) -> tuple[np.ndarray, dict]:
         """(wrench window [WINDOW_LEN, 6], images {camera: rgb}) of `cycle`, waiting at most timeout_s (the
         telemetry at most tel_timeout_s); NoChunk saying what is missing."""
         t0 = time.monotonic()
         with self._cv:
             while True:
                 win, why_w = self._window(cycle, WINDOW_LEN)
-                imgs, why_i = self._exact_images(cycle) if exact_images else self._newest_images(cycle, max_lag)
+                imgs, why_i = self._exact_images(cycle) if exact_images else self._newest_images(max_age_s)
                 if win is not None and imgs is not None:
                     return win, imgs
                 left = t0 + timeout_s - time.monotonic()
