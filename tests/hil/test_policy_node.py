@@ -154,3 +154,16 @@ def test_a_camera_that_is_missing_stops_the_node_and_the_events_say_why(tmp_path
     assert events and all("wrist_left" in e.text and "no frame of cycle" in e.text for e in events), \
         [e.text for e in events]
     assert MODE_RUN not in set(log.telemetry["RIGHT"].mode.tolist())
+
+
+def test_in_real_time_the_node_drives_the_arm_and_logs_its_latency(tmp_path, binaries, weights):
+    rc, text, summary = episode(tmp_path, weights, "--realtime", "--duration", "4")
+    assert rc == 0, text
+    node = summary["policy_node"]
+    # 5 Hz over the ~3 s the arm is up (the robot is heard from after start-up): the bound leaves room for a
+    # loaded machine's refusals (a camera frame late by more than 100 ms), which are counted and said
+    assert node["chunks"] >= 8 and node["latency_ms"]["n"] == node["chunks"], node
+    assert node["latency_ms"]["p50"] > 0 and node["cpu_ms"]["p50"] > 0
+    log = hil_log.read(os.path.join(str(tmp_path), "firmware.lcmlog"))
+    assert len(log.chunks) >= 8 and MODE_RUN in set(log.telemetry["RIGHT"].mode.tolist())
+    assert "latency state -> chunk p50" in open(os.path.join(str(tmp_path), "policy.out")).read()
