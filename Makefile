@@ -3,6 +3,7 @@
 #   make test     every test: C/C++ (ctest, release and ASan+UBSan), Python (pytest), the QEMU vcan harness
 #   make bench    the benchmarks; each prints p50/p99/p99.9/max
 #   make run      one full emulated episode on the embedded default; prints where plots and logs are
+#                 (POLICY=<name>.taow: the trained policy on POLICY_TASK, default pump; see the run target)
 #   make demos    the demonstration datasets (config/demos.toml) into out/demos; DEMOS_ARGS="--episodes 4" etc.
 #   make fuzz     libFuzzer campaigns on every parser (clang build/fuzz), FUZZ_SECONDS each (fuzz/README.md)
 #   make train    every policy variant (base, TAO-Force, DePost, FVLMoE, ablations) on DATA (default out/demos)
@@ -44,8 +45,15 @@ test: build build-asan
 bench: build
 	@bash scripts/run_bench.sh
 
+# make run POLICY=<name>.taow [BACKEND=c|torch] [POLICY_TASK=pump] [POLICY_SEED=1]: a trained policy (the policy
+# node) performs the task, lockstep HIL, cameras on; RUN_ARGS adds tools/hil_run.py flags. No POLICY: the default.
+POLICY      ?=
+BACKEND     ?= c
+POLICY_TASK ?= pump
+POLICY_SEED ?= 1
+RUN_ARGS    ?=
 run: build
-	@bash scripts/run.sh
+	@bash scripts/run.sh $(if $(POLICY),--task $(POLICY_TASK) --variant id --seed $(POLICY_SEED) --policy $(POLICY) --backend $(BACKEND)) $(RUN_ARGS)
 
 # The libFuzzer build: clang, every library instrumented for coverage + ASan + UBSan; only the fuzz targets are built.
 build-fuzz: setup
