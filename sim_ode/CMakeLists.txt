@@ -19,7 +19,10 @@ add_library(tao_sim_core STATIC
   src/variant.cpp
   src/tasks/task.cpp
   src/tasks/pump.cpp
-  src/tasks/wipe.cpp)
+  src/tasks/wipe.cpp
+  src/tasks/cucumber.cpp
+  src/tasks/peel.cpp
+  src/tasks/cut.cpp)
 target_include_directories(tao_sim_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_include_directories(tao_sim_core SYSTEM PRIVATE ${TAO_URDFDOM_INCLUDE})
 # dDOUBLE explicitly: the package's pkg-config carries no flag, its precision.h defaults to double.

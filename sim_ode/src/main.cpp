@@ -123,6 +123,11 @@ struct Publisher {
       o[i].pump_force = objs[i].pump_force;
       o[i].ink_left = objs[i].ink_left;
       for (int k = 0; k < 4; ++k) o[i].ink_box[k] = objs[i].ink_box[k];
+      o[i].peel_longest = objs[i].peel_longest;
+      o[i].peel_removed = objs[i].peel_removed;
+      o[i].cut_depth = objs[i].cut_depth;
+      o[i].cut_area = objs[i].cut_area;
+      o[i].cut_position = objs[i].cut_position;
     }
     tao_sim_truth_t m{};
     m.utime = static_cast<int64_t>(s.time_s() * 1e6 + 0.5);

@@ -306,7 +306,7 @@ bool load_scene_text(const std::string& text, const std::string& path, SceneSpec
     r.keys(t, w, {"name", "kind", "size", "xyz", "rpy", "fixed", "mass", "material", "head_size", "head_mass",
                   "spring_k", "spring_c", "preload", "travel_max", "dispense_travel", "force_limit"});
     r.str(t, w, "name", &o.name);
-    static const char* const kKinds[] = {"box", "sphere", "cylinder", "plane", "pump"};  // ObjectKind's order
+    static const char* const kKinds[] = {"box", "sphere", "cylinder", "plane", "pump", "cucumber"};  // ObjectKind's order
     int kind = static_cast<int>(o.kind);
     r.choice(t, w, "kind", kKinds, &kind);
     o.kind = static_cast<ObjectKind>(kind);
@@ -326,7 +326,8 @@ bool load_scene_text(const std::string& text, const std::string& path, SceneSpec
     r.num(t, w, "force_limit", &p.force_limit, 0.0, 1e5);
     if (o.name.empty()) r.error(w + ".name", "missing");
     if (o.kind != ObjectKind::kPlane && o.kind != ObjectKind::kPump && o.size.minCoeff() <= 0 &&
-        !(o.kind == ObjectKind::kSphere && o.size.x() > 0) && !(o.kind == ObjectKind::kCylinder && o.size.x() > 0 && o.size.y() > 0))
+        !(o.kind == ObjectKind::kSphere && o.size.x() > 0) &&
+        !((o.kind == ObjectKind::kCylinder || o.kind == ObjectKind::kCucumber) && o.size.x() > 0 && o.size.y() > 0))
       r.error(w + ".size", "must be positive");
     if (!o.fixed && o.mass <= 0) r.error(w + ".mass", "a free object needs a positive mass");
     if (o.kind == ObjectKind::kPump && p.dispense_travel > p.travel_max)
@@ -391,6 +392,16 @@ bool load_scene_text(const std::string& text, const std::string& path, SceneSpec
       else if (++pumps > 1) r.error("object[" + std::to_string(i) + "].kind", "the pump task runs one pump");
     }
   if (sc.task.name == "pump" && pumps == 0) r.error("task.name", "the pump task needs an object of kind \"pump\"");
+  // A cucumber is the peel or the cut task's object (its skin, its flesh are their process models): one, in a
+  // scene that names one of them.
+  const bool knife_or_peeler = sc.task.name == "peel" || sc.task.name == "cut";
+  int cucumbers = 0;
+  for (size_t i = 0; i < sc.objects.size(); ++i)
+    if (sc.objects[i].kind == ObjectKind::kCucumber) {
+      if (!knife_or_peeler) r.error("object[" + std::to_string(i) + "].kind", "a cucumber needs [task] name = \"peel\" or \"cut\"");
+      else if (++cucumbers > 1) r.error("object[" + std::to_string(i) + "].kind", "the " + sc.task.name + " task runs one cucumber");
+    }
+  if (knife_or_peeler && cucumbers == 0) r.error("task.name", "the " + sc.task.name + " task needs an object of kind \"cucumber\"");
   if (const toml::table* t = r.table(root, "", "episode")) {
     r.keys(*t, "episode", {"duration_s", "end_on_outcome", "cmd_timeout_cycles", "lockstep_timeout_s"});
     r.num(*t, "episode", "duration_s", &sc.duration_s, 0.0, 1e6);

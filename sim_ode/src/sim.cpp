@@ -147,6 +147,8 @@ bool Sim::init(const SceneSpec& scene, uint64_t seed, std::string* err) {
   }
   if (task_ && !task_->configure(scene.task, err)) return false;
   if (!build_objects(err)) return false;
+  for (dGeomID g : model_.geoms())
+    if (has_robot_ && model_.is_tool_geom(g) && !tool_body_) tool_body_ = dGeomGetBody(g);
   for (dBodyID b : model_.bodies()) bodies_.push_back(b);
   for (const auto& o : objs_)
     if (o.body) bodies_.push_back(o.body);
@@ -273,6 +275,15 @@ void Sim::apply_forces() {
     if (f.squaredNorm() > 0) dBodyAddForce(o.body, f.x(), f.y(), f.z());
   }
   if (task_) task_->apply_forces(*this);
+  // A task's force element on the tool (tool_force): on the tool's body, and remembered for the F/T reading.
+  task_tool_f_.setZero();
+  task_tool_m_.setZero();
+  Eigen::Vector3d f, p;
+  if (task_ && tool_body_ && task_->tool_force(*this, &f, &p) && f.allFinite() && p.allFinite()) {
+    dBodyAddForceAtPos(tool_body_, f.x(), f.y(), f.z(), p.x(), p.y(), p.z());
+    task_tool_f_ = f;
+    task_tool_m_ = p.cross(f);
+  }
 }
 
 void Sim::save_bodies() {
@@ -452,7 +463,11 @@ void Sim::step(const Command* cmd, bool estop_active) {
   if (has_robot_ && model_.has_ft()) {
     double w[6];
     Eigen::Vector3d f_c = Eigen::Vector3d::Zero(), m_c = Eigen::Vector3d::Zero();
-    if (model_.ft_model() == FtModel::kNewtonEuler) contacts_.tool_wrench(model_, &f_c, &m_c);  // joint feedback has them
+    if (model_.ft_model() == FtModel::kNewtonEuler) {  // the fixed joint's feedback has both
+      contacts_.tool_wrench(model_, &f_c, &m_c);
+      f_c += task_tool_f_;  // a task's force element on the tool loads the sensor as a contact would
+      m_c += task_tool_m_;
+    }
     model_.ft_wrench(f_c, m_c, h_, w);
     for (size_t i = 0; i < 6; ++i) wrench_true_[i] = w[i];
     ft_saturated_ = ft_.sample(wrench_true_, scene_.dt_control, rng_, &wrench_meas_);

@@ -16,6 +16,8 @@ struct Entry {
 const Entry kTasks[] = {
     {"pump", make_pump_task},
     {"wipe", make_wipe_task},
+    {"peel", make_peel_task},
+    {"cut", make_cut_task},
 };
 }  // namespace
 
@@ -80,6 +82,25 @@ bool TaskParams::done() {
     if (std::find(read_.begin(), read_.end(), k) == read_.end()) return fail(k, "unknown parameter of task '" + spec_.name + "'");
   }
   return ok_;
+}
+
+dGeomID tool_box_geom(const Model& model) {
+  for (dGeomID g : model.geoms())
+    if (model.is_tool_geom(g) && dGeomGetClass(g) == dBoxClass) return g;
+  return nullptr;
+}
+
+Eigen::Vector3d box_support(dGeomID g, const Eigen::Vector3d& d) {
+  dVector3 L;
+  dGeomBoxGetLengths(g, L);
+  const dReal* R = dGeomGetRotation(g);  // 3x4 row-major: column k = the box's axis k in the world
+  Eigen::Vector3d p = vec3(dGeomGetPosition(g));
+  for (int k = 0; k < 3; ++k) {
+    const Eigen::Vector3d axis(R[k], R[4 + k], R[8 + k]);
+    const double c = axis.dot(d);
+    p += (c > 1e-12 ? 0.5 : c < -1e-12 ? -0.5 : 0.0) * L[k] * axis;
+  }
+  return p;
 }
 
 const std::vector<const char*>& task_names() {

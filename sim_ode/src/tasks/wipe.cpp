@@ -18,7 +18,6 @@ double segment_distance(double px, double py, double ax, double ay, double bx, d
   const double t = L2 > 0 ? std::clamp(((px - ax) * ux + (py - ay) * uy) / L2, 0.0, 1.0) : 0.0;
   return std::hypot(px - ax - t * ux, py - ay - t * uy);
 }
-Eigen::Vector3d vec3(const dReal* v) { return Eigen::Vector3d(v[0], v[1], v[2]); }
 }  // namespace
 
 WipeTask::WipeTask() { outcome_.criterion = "target mark area wiped clean [-]"; }
@@ -135,12 +134,6 @@ Face face_towards(dGeomID g, const Eigen::Vector3d& n) {
   f.half_v = 0.5 * Ld[f.a2];
   return f;
 }
-// The tool's pad: its first box geom (the eraser's block; the stem is a cylinder).
-dGeomID tool_pad(const Model& model) {
-  for (dGeomID g : model.geoms())
-    if (model.is_tool_geom(g) && dGeomGetClass(g) == dBoxClass) return g;
-  return nullptr;
-}
 }  // namespace
 
 void WipeTask::update(const Sim& sim) {
@@ -151,7 +144,7 @@ void WipeTask::update(const Sim& sim) {
   double f_n = 0;
   bool pad_touches = false;
   contact_ = false;
-  const dGeomID pad = sim.has_robot() ? tool_pad(sim.model()) : nullptr;
+  const dGeomID pad = sim.has_robot() ? tool_box_geom(sim.model()) : nullptr;  // the eraser's block (the stem: a cylinder)
   for (size_t i = 0; i < cs.size(); ++i) {
     const ContactPoint c = cs.point(i);
     const bool tool1 = c.object1 < 0 && c.object2 == board_, tool2 = c.object2 < 0 && c.object1 == board_;

@@ -77,6 +77,12 @@ struct ContactPoint {
 // Collide bits: the robot's geoms are never tested against each other (adjacent links overlap by design).
 constexpr unsigned long kCategoryRobot = 1ul;
 constexpr unsigned long kCategoryEnv = 2ul;
+// A task's object that some robot geoms pass through: the cut's cucumber, which the knife's blade enters (ODE
+// would push it out again); the cucumber's reaction on the blade is the task's force element (Task::tool_force).
+// Such an object is in this category only and collides with everything but the robot's category; the robot
+// geoms that pass through it drop this bit from their collide bits (ODE tests a pair if either geom's
+// category meets the other's collide bits).
+constexpr unsigned long kCategoryTask = 4ul;
 
 // The data of every collision geom (dGeomSetData): which scene object it is part of and its material.
 struct GeomTag {

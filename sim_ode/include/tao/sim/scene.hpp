@@ -29,7 +29,9 @@ struct RobotSpec {
   Pose T_world_base = Pose::Identity();
 };
 
-enum class ObjectKind { kBox, kSphere, kCylinder, kPlane, kPump };
+// kPump and kCucumber are tasks' objects: their task builds them (Task::build_object; a pump: the pump task, a
+// cucumber: the peel or cut task, a cylinder of `size` radius x, length y along the pose's z).
+enum class ObjectKind { kBox, kSphere, kCylinder, kPlane, kPump, kCucumber };
 
 struct PumpSpec {
   Eigen::Vector3d head_size{0.03, 0.03, 0.02};  // head box, full lengths [m]
@@ -45,7 +47,7 @@ struct PumpSpec {
 struct ObjectSpec {
   std::string name;
   ObjectKind kind = ObjectKind::kBox;
-  Eigen::Vector3d size = Eigen::Vector3d::Zero();  // box: full lengths; sphere: radius in x; cylinder: radius x, length y [m]
+  Eigen::Vector3d size = Eigen::Vector3d::Zero();  // box: full lengths; sphere: radius in x; cylinder, cucumber: radius x, length y [m]
   Pose pose = Pose::Identity();  // object frame in the world; plane: its z axis is the normal, through the origin
   bool fixed = true;             // static (no body) or free rigid body
   double mass = 0.0;             // [kg] (free bodies; uniform density inertia)

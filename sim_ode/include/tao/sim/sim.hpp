@@ -58,6 +58,11 @@ struct ObjectState {
   double pump_force = 0.0;                 // pump: contact force pressing the head along its travel [N]
   double ink_left = 0.0;                   // wipe (board): target ink left, fraction of the initial [-]
   double ink_box[4] = {0, 0, 0, 0};        // wipe: bounding box of the dirty target cells, board frame [m]
+  double peel_longest = 0.0;               // peel (cucumber): longest continuous peel so far [m]
+  double peel_removed = 0.0;               // peel: skin removed along the axis / length [-]
+  double cut_depth = 0.0;                  // cut (cucumber): cut front below the top at the axis [m]
+  double cut_area = 0.0;                   // cut: fraction of the cross-section cut through [-]
+  double cut_position = 0.0;               // cut: the cut's place along the axis, from the centre [m]
 };
 
 struct Event {
@@ -154,6 +159,9 @@ class Sim {
   std::vector<Obj> objs_;
   std::vector<ObjectState> obj_state_;
   std::unique_ptr<Task> task_;
+  dBodyID tool_body_ = nullptr;     // the body the tool's geoms are on (link 7's, or the tool's own: FtModel)
+  Eigen::Vector3d task_tool_f_ = Eigen::Vector3d::Zero();  // the task's force on the tool in the last solve [N]
+  Eigen::Vector3d task_tool_m_ = Eigen::Vector3d::Zero();  // its moment about the world origin [N m]
   struct BodyState {
     dReal p[3], q[4], v[3], w[3];
   };

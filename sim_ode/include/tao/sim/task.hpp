@@ -14,6 +14,8 @@
 //                                the process state (cycle 0's truth shows it)
 //   each physics step, before the solve (a redone step again: sim.hpp)
 //               apply_forces()   the process model's force elements (ODE clears forces every step)
+//               tool_force()     its force element on the robot's tool, if any (a knife's cutting reaction): the
+//                                Sim applies it to the tool's body and the wrist F/T sensor reads it
 //   each control period, after the physics
 //               update()         advance the process state from the period's physics (poses, contact forces,
 //                                the contact points: Sim::contacts()); decides contact() (c_t)
@@ -115,6 +117,16 @@ class Task {
   }
   // Each physics step: add the process model's forces and torques (dBodyAddForce, dJointAdd*).
   virtual void apply_forces(const Sim& sim) { (void)sim; }
+  // Each physics step, after apply_forces(): the process model's force on the robot's tool, f_w [N, world] acting
+  // at the world point p_w [m] (a cucumber's reaction on a knife's blade), from the state at the step's start;
+  // false: none. The Sim applies it to the tool's body and counts it in the wrist F/T reading like a contact on
+  // the tool's geoms (both F/T models: Model::ft_wrench). Forces on the scene's objects go in apply_forces().
+  virtual bool tool_force(const Sim& sim, Eigen::Vector3d* f_w, Eigen::Vector3d* p_w) const {
+    (void)sim;
+    (void)f_w;
+    (void)p_w;
+    return false;
+  }
   // Each control period, after the physics: the process state from sim's state (objects(), model(), time_s()).
   virtual void update(const Sim& sim) = 0;
   // The task's ground-truth fields of the objects' states (index = scene object).
