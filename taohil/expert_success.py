@@ -73,7 +73,9 @@ def main(argv=None) -> int:
     ap.add_argument("--timeout", type=float, default=300.0, help="wall-clock limit per episode [s]")
     ap.add_argument("--min-rate", type=float, default=None, help="exit 1 if a task's rate is below this [0..1]")
     ap.add_argument("--hil-arg", action="append", default=[], help="extra tools/hil_run.py argument (repeatable)")
+    ap.add_argument("--cameras", default="off", help="the emulator's cameras (default off: outcomes only)")
     a = ap.parse_args(argv)
+    a.hil_arg += ["--cameras", a.cameras]
     jobs = [(t, a.variant, s, os.path.join(a.out, t, f"{a.variant}-{s}")) for t in a.tasks
             for s in range(a.first_seed, a.first_seed + a.seeds)]
     rows = []

@@ -113,6 +113,15 @@ TEST(Wipe, InkStartsOnTheMarksCellsOnlyAndTheTextureShowsIt) {
     EXPECT_EQ(rgb[3 * c + 2], t.target()[c] ? 200 : 240) << c;  // marker blue / the board's white
   }
   EXPECT_EQ(rig.s.objects()[static_cast<size_t>(t.board_index())].ink_left, 1.0);  // truth from cycle 0
+  // The renderer's hook (CONTRACTS.md section 8): the same texture on the board's top face.
+  std::vector<ObjectAppearance> looks;
+  rig.s.task()->appearance(&looks);
+  ASSERT_EQ(looks.size(), 1u);
+  EXPECT_EQ(looks[0].object, t.board_index());
+  EXPECT_EQ(looks[0].surface, ObjectAppearance::Surface::kTop);
+  EXPECT_EQ(looks[0].width, t.nx());
+  EXPECT_EQ(looks[0].height, t.ny());
+  EXPECT_EQ(looks[0].rgb, rgb);
 }
 
 TEST(Wipe, NoWearWithoutSlidingOrBelowTheThresholdPressure) {
@@ -162,6 +171,13 @@ TEST(Wipe, SlidingPressedOverTheMarkWipesItAndSucceeds) {
   EXPECT_TRUE(rig.s.task()->contact());
   const ObjectState& board = rig.s.objects()[static_cast<size_t>(rig.task().board_index())];
   EXPECT_LT(board.ink_left, 0.05);
+  // What the cameras see: the wiped cells back to (nearly) the board's colour.
+  std::vector<ObjectAppearance> looks;
+  rig.s.task()->appearance(&looks);
+  ASSERT_EQ(looks.size(), 1u);
+  int blue = 0;
+  for (size_t c = 0; c < rig.task().ink().size(); ++c) blue += looks[0].rgb[3 * c] < 200;
+  EXPECT_LE(blue, 1);
   // Lifted off for more than release_s: the success is final.
   const std::vector<double> up = shift(rig.s.model(), rig.q0, Eigen::Vector3d(0, 0, 0.02));
   for (int k = 0; k < 1000; ++k) {
