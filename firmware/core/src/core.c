@@ -1,10 +1,13 @@
-/* core.c — one control cycle of one arm: input checks, the stages in order, watchdogs and the mode machine
- * (tao/core.h, tao/safety.h). Pure: everything lives in tao_core_t. */
+/* core.c — the parameters' check and one control cycle of one arm (tao/core.h): input checks, the mode machine
+ * (safety.c), the law (steps 2-7 of ARCHITECTURE.md: ftcomp, refproc, gate, admittance + IK, limits), the output.
+ * Pure: everything lives in tao_core_t. */
 #include "tao/core.h"
 
 #include <math.h>
 #include <stdio.h>
 #include <string.h>
+
+#include "tao/kin_math.h"
 
 /* ---------- parameter validation: one message naming the field and the allowed range ---------- */
 
@@ -113,22 +116,12 @@ int tao_core_init(tao_core_t *core, const tao_core_params_t *p, char *msg, size_
     return -1;
   }
   tao_refproc_set_limits(&core->ref, p->safety.qd_max, p->safety.qdd_max);
-  core->mode = TAO_MODE_INIT;
+  core->modes.mode = TAO_MODE_INIT;
   return 0;
 }
 
 size_t tao_core_sizeof(void) { return sizeof(tao_core_t); }
 size_t tao_core_output_sizeof(void) { return sizeof(tao_core_output_t); }
-
-const char *tao_mode_name(int32_t mode) {
-  switch (mode) {
-    case TAO_MODE_INIT: return "INIT";
-    case TAO_MODE_HOLD: return "HOLD";
-    case TAO_MODE_RUN: return "RUN";
-    case TAO_MODE_FAULT: return "FAULT";
-    default: return "?";
-  }
-}
 
 /* ---------- the cycle ---------- */
 
@@ -140,56 +133,9 @@ static int all_finite(const double *v, int n) {
 
 static double norm3(const double *v) { return sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]); }
 
-/* T_ac = T_ab T_bc */
-static void compose(const tao_pose_t *ab, const tao_pose_t *bc, tao_pose_t *ac) {
-  for (int r = 0; r < 3; ++r) {
-    for (int c = 0; c < 3; ++c)
-      ac->R[3 * r + c] = ab->R[3 * r] * bc->R[c] + ab->R[3 * r + 1] * bc->R[3 + c] + ab->R[3 * r + 2] * bc->R[6 + c];
-    ac->p[r] = ab->R[3 * r] * bc->p[0] + ab->R[3 * r + 1] * bc->p[1] + ab->R[3 * r + 2] * bc->p[2] + ab->p[r];
-  }
-}
-
-/* The chunk's desired wrench must respect the wrench limit (the rest is checked by refproc). */
-static int chunk_wrench_ok(const tao_core_t *core, const tao_chunk_t *c) {
-  if (c->num_frames < 1 || c->num_frames > TAO_CHUNK_MAX_FRAMES) return 0;
-  for (int k = 0; k < c->num_frames; ++k) {
-    if (!all_finite(c->wrench_d[k], 6)) return 0;
-    if (norm3(c->wrench_d[k]) > core->p.safety.force_max || norm3(c->wrench_d[k] + 3) > core->p.safety.torque_max)
-      return 0;
-  }
-  return 1;
-}
-
-/* Contact branch of Algorithm 1: admittance -> target pose -> DLS IK at q_cmd_prev -> q_des. 0 or -1. */
-static int contact_branch(tao_core_t *core, const double q_pos[TAO_KIN_NJ], const double qd_pos[TAO_KIN_NJ],
-                          const double wrench_d[6], double q_des[TAO_KIN_NJ], tao_core_output_t *out) {
-  const tao_frame_t f = core->p.ctrl_frame;
-  tao_pose_t T_d, T_cmd;
-  double J_d[6 * TAO_KIN_NJ], twist_d[6], twist[6], qd[TAO_KIN_NJ];
-  if (tao_kin_jacobian(&core->chain, q_pos, f, J_d, &T_d) == TAO_KIN_EINVAL) return -1;
-  if (tao_kin_fk(&core->chain, core->q_cmd, f, &T_cmd) != TAO_KIN_OK) return -1;
-  if (!core->gate.g_prev) { /* contact entry: start from where the command is, at rest relative to x_d */
-    double e0[6];
-    const double zero[6] = {0};
-    tao_pose_error(&T_cmd, &T_d, e0);
-    tao_admittance_reset(&core->adm, e0, zero);
-  }
-  tao_admittance_step(&core->adm, core->wrench_ext, wrench_d);
-  for (int r = 0; r < 6; ++r) { /* xd_d = J(q_pos) qd_pos */
-    double v = 0.0;
-    for (int j = 0; j < TAO_KIN_NJ; ++j) v += J_d[r * TAO_KIN_NJ + j] * qd_pos[j];
-    twist_d[r] = v;
-  }
-  tao_admittance_twist(&core->adm, &T_d, twist_d, &T_cmd, twist);
-  tao_kin_dls_info_t info;
-  memset(&info, 0, sizeof(info));
-  if (tao_kin_dls_velocity(&core->chain, core->q_cmd, f, twist, &core->p.dls, qd, &info) == TAO_KIN_EINVAL)
-    return -1;
-  if (!all_finite(qd, TAO_KIN_NJ)) return -1;
-  for (int j = 0; j < TAO_KIN_NJ; ++j) q_des[j] = core->q_cmd[j] + core->p.dt * qd[j];
-  out->tel.ik_sigma_min = info.sigma_min;
-  out->tel.ik_lambda = info.lambda;
-  return 0;
+/* |f| or |tau| of a wrench [N, Nm] above the safety limits. */
+static int wrench_over_limit(const tao_safety_params_t *sp, const double w[6]) {
+  return norm3(w) > sp->force_max || norm3(w + 3) > sp->torque_max;
 }
 
 static void count_faults(tao_core_t *core, uint32_t faults) {
@@ -197,16 +143,17 @@ static void count_faults(tao_core_t *core, uint32_t faults) {
     if (faults & (1u << i)) core->fault_count[i]++;
 }
 
-int tao_core_step(tao_core_t *core, const tao_core_input_t *in, tao_core_output_t *out) {
-  const tao_core_params_t *p = &core->p;
-  const double dt = p->dt;
-  uint32_t faults = 0;
-  memset(out, 0, sizeof(*out));
-  out->cycle = in->cycle;
-  out->t_us = in->t_us;
-  out->tel.chunk_result = -1;
+/* Step 1's verdict on the inputs of a cycle. */
+typedef struct {
+  int time_ok;  /* t_us and the cycle index increase */
+  int q_ok;     /* seven finite joint positions: the measured poses exist */
+  int input_ok; /* time, joints and wrench are all usable: the law may run on them */
+} input_verdict_t;
 
-  /* --- input checks: time, commands, joints, wrench, feedback watchdog --- */
+/* Step 1: time, commands, joints, wrench. Rejected inputs raise their fault bit and never reach q_cmd. */
+static uint32_t check_inputs(tao_core_t *core, const tao_core_input_t *in, input_verdict_t *v) {
+  const tao_safety_params_t *sp = &core->p.safety;
+  uint32_t faults = 0;
   int time_ok = 1;
   if (core->have_cycle) {
     if (in->t_us <= core->last_t_us || in->cycle <= core->last_cycle) {
@@ -218,202 +165,302 @@ int tao_core_step(tao_core_t *core, const tao_core_input_t *in, tao_core_output_
   }
   if (in->commands & ~(uint32_t)TAO_CMD_ALL) faults |= TAO_FAULT_COMMAND_INVALID;
   int joints_ok = 1;
+  v->q_ok = 0;
   if (in->joints.num_joints != TAO_KIN_NJ) {
     faults |= TAO_FAULT_JOINT_SIZE;
     joints_ok = 0;
-  } else if (!all_finite(in->joints.q, TAO_KIN_NJ) || !all_finite(in->joints.qd, TAO_KIN_NJ) ||
-             !all_finite(in->joints.tau, TAO_KIN_NJ)) {
-    faults |= TAO_FAULT_JOINT_NONFINITE;
-    joints_ok = 0;
   } else {
-    for (int j = 0; j < TAO_KIN_NJ; ++j)
-      if (in->joints.q[j] < p->safety.q_min[j] - p->safety.q_meas_margin ||
-          in->joints.q[j] > p->safety.q_max[j] + p->safety.q_meas_margin) {
-        faults |= TAO_FAULT_JOINT_RANGE;
-        joints_ok = 0;
-      }
+    v->q_ok = all_finite(in->joints.q, TAO_KIN_NJ);
+    if (!v->q_ok || !all_finite(in->joints.qd, TAO_KIN_NJ) || !all_finite(in->joints.tau, TAO_KIN_NJ)) {
+      faults |= TAO_FAULT_JOINT_NONFINITE;
+      joints_ok = 0;
+    } else {
+      for (int j = 0; j < TAO_KIN_NJ; ++j)
+        if (in->joints.q[j] < sp->q_min[j] - sp->q_meas_margin ||
+            in->joints.q[j] > sp->q_max[j] + sp->q_meas_margin) {
+          faults |= TAO_FAULT_JOINT_RANGE;
+          joints_ok = 0;
+        }
+    }
   }
   const int wrench_ok = all_finite(in->wrench_raw, 6);
   if (!wrench_ok) faults |= TAO_FAULT_WRENCH_NONFINITE;
-  const int input_ok = time_ok && joints_ok && wrench_ok;
-
   if (time_ok) {
     core->have_cycle = 1;
     core->last_cycle = in->cycle;
     core->last_t_us = in->t_us;
   }
+  v->time_ok = time_ok;
+  v->input_ok = time_ok && joints_ok && wrench_ok;
+  return faults;
+}
 
-  /* --- INIT: wait for the first valid sample; nothing is commanded before it --- */
-  if (core->mode == TAO_MODE_INIT) {
-    if (!input_ok || !in->feedback_fresh) {
-      count_faults(core, faults);
-      out->faults = faults;
-      out->mode = TAO_MODE_INIT;
-      memcpy(out->fault_count, core->fault_count, sizeof(out->fault_count));
-      return out->mode;
-    }
-    memcpy(core->q_cmd, in->joints.q, sizeof(core->q_cmd));
-    memset(core->qd_cmd, 0, sizeof(core->qd_cmd));
-    tao_refproc_set_epoch(&core->ref, in->t_us);
-    tao_refproc_hold(&core->ref, core->q_cmd);
+/* The controller point at the current command, FK(q_cmd), computed once per command: for the output's x_cmd at
+ * the end of a cycle, then as FK(q_cmd_prev) by the next cycle's contact branch. NULL when the kinematics refuses
+ * q_cmd. */
+static const tao_pose_t *command_pose(tao_core_t *core) {
+  if (!core->T_cmd_valid)
+    core->T_cmd_valid = tao_kin_fk(&core->chain, core->q_cmd, core->p.ctrl_frame, &core->T_cmd) == TAO_KIN_OK;
+  return core->T_cmd_valid ? &core->T_cmd : NULL;
+}
+
+/* INIT -> HOLD: the first valid sample becomes the command, the hold, and the reference's time origin. */
+static void start_at_measured_pose(tao_core_t *core, const tao_core_input_t *in) {
+  memcpy(core->q_cmd, in->joints.q, sizeof(core->q_cmd));
+  core->T_cmd_valid = 0;
+  memset(core->qd_cmd, 0, sizeof(core->qd_cmd));
+  tao_refproc_set_epoch(&core->ref, in->t_us);
+  tao_refproc_hold(&core->ref, core->q_cmd);
+  core->last_feedback_t_us = in->t_us;
+}
+
+/* Step 7's bus-silence watchdog, on the inputs: FEEDBACK_LOST after feedback_timeout_s without fresh, valid
+ * feedback. */
+static uint32_t feedback_watchdog(tao_core_t *core, const tao_core_input_t *in, const input_verdict_t *v) {
+  if (!v->time_ok) return 0;
+  if (in->feedback_fresh && v->input_ok) {
     core->last_feedback_t_us = in->t_us;
-    core->mode = TAO_MODE_HOLD;
+    return 0;
   }
+  return (double)(in->t_us - core->last_feedback_t_us) * 1e-6 > core->p.safety.feedback_timeout_s
+             ? TAO_FAULT_FEEDBACK_LOST
+             : 0;
+}
 
-  if (time_ok) {
-    if (in->feedback_fresh && input_ok)
-      core->last_feedback_t_us = in->t_us;
-    else if ((double)(in->t_us - core->last_feedback_t_us) * 1e-6 > p->safety.feedback_timeout_s)
-      faults |= TAO_FAULT_FEEDBACK_LOST;
+/* The poses at the measured q, from one FK (the sensor's): the sensor, the tool centre point (the observation's
+ * tool pose, written to T_tool) and the controller point (one of the two, or FK of its own frame). TAO_KIN_OK or
+ * the kinematics' error. */
+typedef struct {
+  tao_pose_t sensor;
+  tao_pose_t own;        /* the controller point when it is neither the sensor nor the tool */
+  const tao_pose_t *ctrl;
+} measured_poses_t;
+
+static int measure_poses(const tao_core_t *core, const double q[TAO_KIN_NJ], tao_pose_t *T_tool,
+                         measured_poses_t *T) {
+  const tao_frame_t f = core->p.ctrl_frame;
+  int kin = tao_kin_fk(&core->chain, q, TAO_FRAME_SENSOR, &T->sensor);
+  if (kin != TAO_KIN_OK) return kin;
+  tao_pose_mul(&T->sensor, &core->chain.T_sensor_tool, T_tool);
+  T->ctrl = f == TAO_FRAME_TOOL ? T_tool : f == TAO_FRAME_SENSOR ? &T->sensor : &T->own;
+  if (f != TAO_FRAME_TOOL && f != TAO_FRAME_SENSOR) kin = tao_kin_fk(&core->chain, q, f, &T->own);
+  return kin;
+}
+
+/* Step 2: F/T compensation at the measured pose, and the compensated wrench against the wrench limit. */
+static uint32_t compensate_wrench(tao_core_t *core, const tao_core_input_t *in, const measured_poses_t *T) {
+  tao_ftcomp_step(&core->ftcomp, in->wrench_raw, &T->sensor, T->ctrl->p, core->wrench_ext);
+  return wrench_over_limit(&core->p.safety, core->wrench_ext) ? TAO_FAULT_WRENCH_LIMIT : 0;
+}
+
+/* Step 3's input: a chunk offered to the reference processing. Refused: a desired wrench above the wrench limit
+ * (here), a form tao_core_chunk_check() rejects, targets outside the joint limits, order, lateness (refproc_offer,
+ * which checks the form: a non-finite wrench is no limit violation here and is refused there). Returns the fault
+ * bit of a refused chunk. */
+static uint32_t offer_chunk(tao_core_t *core, const tao_core_chunk_t *c, int64_t t_us, tao_core_output_t *out) {
+  int res = TAO_REFPROC_ACCEPTED;
+  const int frames_ok = c->num_frames >= 1 && c->num_frames <= TAO_CHUNK_MAX_FRAMES;
+  for (int k = 0; frames_ok && res == TAO_REFPROC_ACCEPTED && k < c->num_frames; ++k)
+    if (wrench_over_limit(&core->p.safety, c->wrench_d[k])) res = TAO_REFPROC_REJECT_INVALID;
+  if (res == TAO_REFPROC_ACCEPTED) {
+    double lo[TAO_KIN_NJ], hi[TAO_KIN_NJ];
+    for (int j = 0; j < TAO_KIN_NJ; ++j) {
+      lo[j] = core->chain.joint[j].lower;
+      hi[j] = core->chain.joint[j].upper;
+    }
+    res = (int)tao_refproc_offer(&core->ref, c, t_us, lo, hi);
   }
-
-  /* --- F/T compensation (stage 1) at the measured pose --- */
-  if (input_ok) {
-    tao_pose_t T_sensor, T_ctrl;
-    int kin = tao_kin_fk(&core->chain, in->joints.q, TAO_FRAME_SENSOR, &T_sensor);
-    if (kin == TAO_KIN_OK) { /* the controller point from the sensor pose: one FK instead of two */
-      if (p->ctrl_frame == TAO_FRAME_TOOL)
-        compose(&T_sensor, &core->chain.T_sensor_tool, &T_ctrl);
-      else if (p->ctrl_frame == TAO_FRAME_SENSOR)
-        T_ctrl = T_sensor;
-      else
-        kin = tao_kin_fk(&core->chain, in->joints.q, p->ctrl_frame, &T_ctrl);
-    }
-    if (kin != TAO_KIN_OK) {
-      faults |= TAO_FAULT_KINEMATICS;
-    } else {
-      tao_ftcomp_step(&core->ftcomp, in->wrench_raw, &T_sensor, T_ctrl.p, core->wrench_ext);
-      if (norm3(core->wrench_ext) > p->safety.force_max || norm3(core->wrench_ext + 3) > p->safety.torque_max)
-        faults |= TAO_FAULT_WRENCH_LIMIT;
-    }
-  }
-
-  /* --- chunk offer (stage 4 input) --- */
-  if (in->chunk && time_ok) {
-    int res;
-    if (!chunk_wrench_ok(core, in->chunk))
-      res = TAO_REFPROC_REJECT_INVALID;
-    else {
-      double lo[TAO_KIN_NJ], hi[TAO_KIN_NJ];
-      for (int j = 0; j < TAO_KIN_NJ; ++j) {
-        lo[j] = core->chain.joint[j].lower;
-        hi[j] = core->chain.joint[j].upper;
-      }
-      res = (int)tao_refproc_offer(&core->ref, in->chunk, in->t_us, lo, hi);
-    }
-    out->tel.chunk_result = res;
-    if (res == TAO_REFPROC_ACCEPTED) {
+  out->tel.chunk_result = res;
+  switch (res) {
+    case TAO_REFPROC_ACCEPTED:
       core->have_chunk = 1;
-      core->last_chunk_t_us = in->t_us;
-      core->p_contact = in->chunk->p_contact;
-    } else if (res == TAO_REFPROC_REJECT_INVALID) {
-      faults |= TAO_FAULT_CHUNK_INVALID;
-    } else if (res == TAO_REFPROC_REJECT_ORDER) {
-      faults |= TAO_FAULT_CHUNK_ORDER;
-    } else {
-      faults |= TAO_FAULT_CHUNK_LATE;
-    }
+      core->last_chunk_t_us = t_us;
+      core->p_contact = c->p_contact;
+      return 0;
+    case TAO_REFPROC_REJECT_INVALID: return TAO_FAULT_CHUNK_INVALID;
+    case TAO_REFPROC_REJECT_ORDER: return TAO_FAULT_CHUNK_ORDER;
+    default: return TAO_FAULT_CHUNK_LATE;
   }
-  const double chunk_age = core->have_chunk ? (double)(in->t_us - core->last_chunk_t_us) * 1e-6 : -1.0;
-  const int chunk_fresh = core->have_chunk && chunk_age < p->safety.chunk_stale_s;
+}
 
-  /* --- re-zero: only out of contact --- */
-  if (in->commands & TAO_CMD_REZERO) {
-    if (core->gate.g || core->gate.blending || core->p_contact >= p->gate.eta)
-      faults |= TAO_FAULT_REZERO_REJECTED;
-    else
-      tao_ftcomp_request_rezero(&core->ftcomp);
-  }
+/* A re-zero of the F/T bias (step 2's calibration) only out of contact. */
+static uint32_t request_rezero(tao_core_t *core) {
+  if (core->gate.g || core->gate.blending || core->p_contact >= core->p.gate.eta) return TAO_FAULT_REZERO_REJECTED;
+  tao_ftcomp_request_rezero(&core->ftcomp);
+  return 0;
+}
 
-  /* --- mode machine (safety.h) --- */
-  const uint32_t fatal = faults & (uint32_t)TAO_FAULTS_FATAL;
-  if (fatal) {
-    core->faults_latched |= fatal;
-    core->mode = TAO_MODE_FAULT;
-  } else if (core->mode == TAO_MODE_FAULT && (in->commands & TAO_CMD_CLEAR_FAULT)) {
-    core->faults_latched = 0;
-    core->mode = TAO_MODE_HOLD;
+/* The mode machine (safety.c) on this cycle's evidence; HOLD -> RUN starts the reference from where the arm
+ * stands, with a minimum-jerk transition onto the chunk. Returns the fault bits the machine raises. */
+static uint32_t update_mode(tao_core_t *core, const tao_core_input_t *in, uint32_t faults, int chunk_fresh) {
+  const tao_mode_event_t ev = {.faults = faults, .enable = (in->commands & TAO_CMD_ENABLE) != 0,
+                               .clear_fault = (in->commands & TAO_CMD_CLEAR_FAULT) != 0, .chunk_fresh = chunk_fresh,
+                               .can_resume = core->ref.ref.poly_valid, .qd_cmd = core->qd_cmd};
+  const int32_t before = core->modes.mode;
+  const uint32_t raised = tao_mode_update(&core->modes, &ev);
+  if (core->modes.mode == TAO_MODE_RUN && before != TAO_MODE_RUN) {
+    tao_refproc_hold(&core->ref, core->q_cmd);
+    (void)tao_refproc_resume(&core->ref, in->t_us); /* cannot fail: ev.can_resume */
   }
-  const int enable = (in->commands & TAO_CMD_ENABLE) != 0;
-  if (core->mode == TAO_MODE_RUN && (!enable || !chunk_fresh)) {
-    if (!chunk_fresh) faults |= TAO_FAULT_CHUNK_STALE;
-    core->mode = TAO_MODE_HOLD;
-  }
-  if (core->mode == TAO_MODE_HOLD && enable && chunk_fresh) {
-    int standstill = 1;
-    for (int j = 0; j < TAO_KIN_NJ; ++j) standstill &= core->qd_cmd[j] == 0.0;
-    if (standstill) {
-      tao_refproc_hold(&core->ref, core->q_cmd);
-      if (tao_refproc_resume(&core->ref, in->t_us) == 0) core->mode = TAO_MODE_RUN;
-    }
-  }
+  return raised;
+}
 
-  /* --- references (stage 4), gate (3), admittance + IK (2), limits (5) --- */
-  double q_pos[TAO_KIN_NJ], qd_pos[TAO_KIN_NJ], wrench_d[6], q_des[TAO_KIN_NJ], q_new[TAO_KIN_NJ];
-  tao_refproc_eval(&core->ref, in->t_us, q_pos, qd_pos, wrench_d);
-  uint32_t limits = 0;
-  if (core->mode == TAO_MODE_RUN && input_ok) {
-    const int32_t g = tao_gate_update(&core->gate, core->p_contact);
-    int ok = 1;
-    if (g) {
-      ok = contact_branch(core, q_pos, qd_pos, wrench_d, q_des, out) == 0;
-      tao_gate_contact(&core->gate);
-    } else {
-      tao_gate_position(&core->gate, core->q_cmd, q_pos, q_des);
-    }
-    tao_gate_end_cycle(&core->gate);
-    if (ok && all_finite(q_des, TAO_KIN_NJ)) {
-      limits = tao_safety_limit(&p->safety, dt, core->q_cmd, core->qd_cmd, q_des, q_new);
-    } else { /* kinematics failed: nothing of it reaches q_cmd */
-      faults |= TAO_FAULT_KINEMATICS;
-      core->faults_latched |= TAO_FAULT_KINEMATICS;
-      core->mode = TAO_MODE_FAULT;
-      tao_safety_decelerate(&p->safety, dt, core->q_cmd, core->qd_cmd, q_new);
-    }
+/* Step 5, the contact branch of Algorithm 1: admittance -> target pose -> DLS IK at q_cmd_prev -> q_des. 0 or
+ * -1 (kinematics failed). */
+static int contact_branch(tao_core_t *core, const double q_pos[TAO_KIN_NJ], const double qd_pos[TAO_KIN_NJ],
+                          const double wrench_d[6], double q_des[TAO_KIN_NJ], tao_core_output_t *out) {
+  const tao_frame_t f = core->p.ctrl_frame;
+  tao_pose_t T_d;
+  double J_d[6 * TAO_KIN_NJ], twist_d[6], twist[6], qd[TAO_KIN_NJ];
+  if (tao_kin_jacobian(&core->chain, q_pos, f, J_d, &T_d) == TAO_KIN_EINVAL) return -1;
+  const tao_pose_t *T_cmd = command_pose(core); /* FK(q_cmd_prev) */
+  if (!T_cmd) return -1;
+  if (!core->gate.g_prev) { /* contact entry: start from where the command is, at rest relative to x_d */
+    double e0[6];
+    const double zero[6] = {0};
+    tao_pose_error(T_cmd, &T_d, e0);
+    tao_admittance_reset(&core->adm, e0, zero);
+  }
+  tao_admittance_step(&core->adm, core->wrench_ext, wrench_d);
+  for (int r = 0; r < 6; ++r) { /* xd_d = J(q_pos) qd_pos */
+    double v = 0.0;
+    for (int j = 0; j < TAO_KIN_NJ; ++j) v += J_d[r * TAO_KIN_NJ + j] * qd_pos[j];
+    twist_d[r] = v;
+  }
+  tao_admittance_twist(&core->adm, &T_d, twist_d, T_cmd, twist);
+  tao_kin_dls_info_t info;
+  memset(&info, 0, sizeof(info));
+  if (tao_kin_dls_velocity(&core->chain, core->q_cmd, f, twist, &core->p.dls, qd, &info) == TAO_KIN_EINVAL)
+    return -1;
+  if (!all_finite(qd, TAO_KIN_NJ)) return -1;
+  for (int j = 0; j < TAO_KIN_NJ; ++j) q_des[j] = core->q_cmd[j] + core->p.dt * qd[j];
+  out->tel.ik_sigma_min = info.sigma_min;
+  out->tel.ik_lambda = info.lambda;
+  return 0;
+}
+
+/* The law in RUN on valid inputs: step 4 gate -> step 5 contact branch or step 6 position branch -> step 7
+ * limiter. A kinematics failure is fatal: nothing of it reaches q_cmd, the arm decelerates. Returns the limiter
+ * bits; q_new is the next command. */
+static uint32_t run_law(tao_core_t *core, const double q_pos[TAO_KIN_NJ], const double qd_pos[TAO_KIN_NJ],
+                        const double wrench_d[6], double q_new[TAO_KIN_NJ], uint32_t *faults,
+                        tao_core_output_t *out) {
+  const tao_core_params_t *p = &core->p;
+  double q_des[TAO_KIN_NJ];
+  int ok = 1;
+  if (tao_gate_update(&core->gate, core->p_contact)) {
+    ok = contact_branch(core, q_pos, qd_pos, wrench_d, q_des, out) == 0;
+    tao_gate_contact(&core->gate);
   } else {
-    /* HOLD / FAULT (or a rejected input in RUN): decelerate and hold; the gate starts afresh */
-    tao_safety_decelerate(&p->safety, dt, core->q_cmd, core->qd_cmd, q_new);
-    if (core->mode != TAO_MODE_RUN) {
-      tao_refproc_hold(&core->ref, q_new);
-      core->gate.g = core->gate.g_prev = 0;
-      core->gate.blending = 0;
-      core->gate.s = 1.0;
-    }
+    tao_gate_position(&core->gate, core->q_cmd, q_pos, q_des);
   }
-  for (int j = 0; j < TAO_KIN_NJ; ++j) {
-    core->qd_cmd[j] = (q_new[j] - core->q_cmd[j]) / dt;
-    core->q_cmd[j] = q_new[j];
-  }
+  tao_gate_end_cycle(&core->gate);
+  if (ok && all_finite(q_des, TAO_KIN_NJ))
+    return tao_safety_limit(&p->safety, p->dt, core->q_cmd, core->qd_cmd, q_des, q_new);
+  *faults |= TAO_FAULT_KINEMATICS;
+  tao_mode_fault(&core->modes, TAO_FAULT_KINEMATICS);
+  tao_safety_decelerate(&p->safety, p->dt, core->q_cmd, core->qd_cmd, q_new);
+  return 0;
+}
 
-  /* --- outputs --- */
-  count_faults(core, faults);
+/* HOLD and FAULT (or RUN on a rejected input), step 7: decelerate and hold the last command; out of RUN the
+ * reference becomes that hold and the gate starts afresh. */
+static void decelerate_and_hold(tao_core_t *core, double q_new[TAO_KIN_NJ]) {
+  tao_safety_decelerate(&core->p.safety, core->p.dt, core->q_cmd, core->qd_cmd, q_new);
+  if (core->modes.mode != TAO_MODE_RUN) {
+    tao_refproc_hold(&core->ref, q_new);
+    tao_gate_reset(&core->gate);
+  }
+}
+
+/* The output of a cycle past INIT: the command and its state, then the telemetry of the stages. */
+static void assemble_output(tao_core_t *core, uint32_t faults, uint32_t limits, const double q_pos[TAO_KIN_NJ],
+                            const double qd_pos[TAO_KIN_NJ], const double wrench_d[6], double chunk_age_s,
+                            tao_core_output_t *out) {
   memcpy(out->q_cmd, core->q_cmd, sizeof(out->q_cmd));
   memcpy(out->qd_cmd, core->qd_cmd, sizeof(out->qd_cmd));
-  out->mode = core->mode;
+  out->mode = core->modes.mode;
   out->faults = faults;
-  out->faults_latched = core->faults_latched;
+  out->faults_latched = core->modes.faults_latched;
   out->limits = limits;
   memcpy(out->wrench_ext, core->wrench_ext, sizeof(out->wrench_ext));
   out->gate = core->gate.g;
   out->blending = core->gate.blending;
   out->blend_s = core->gate.s;
   memcpy(out->fault_count, core->fault_count, sizeof(out->fault_count));
-  memcpy(out->tel.q_pos, q_pos, sizeof(q_pos));
-  memcpy(out->tel.qd_pos, qd_pos, sizeof(qd_pos));
-  memcpy(out->tel.wrench_d, wrench_d, sizeof(wrench_d));
-  memcpy(out->tel.adm_e, core->adm.e, sizeof(out->tel.adm_e));
-  memcpy(out->tel.adm_e_dot, core->adm.e_dot, sizeof(out->tel.adm_e_dot));
-  tao_pose_t T_cmd;
-  if (tao_kin_fk(&core->chain, core->q_cmd, p->ctrl_frame, &T_cmd) == TAO_KIN_OK) {
-    memcpy(out->tel.x_cmd, T_cmd.p, sizeof(T_cmd.p));
-    tao_so3_log(T_cmd.R, out->tel.x_cmd + 3);
+  tao_core_telemetry_t *tel = &out->tel;
+  memcpy(tel->q_pos, q_pos, sizeof(tel->q_pos));
+  memcpy(tel->qd_pos, qd_pos, sizeof(tel->qd_pos));
+  memcpy(tel->wrench_d, wrench_d, sizeof(tel->wrench_d));
+  memcpy(tel->adm_e, core->adm.e, sizeof(tel->adm_e));
+  memcpy(tel->adm_e_dot, core->adm.e_dot, sizeof(tel->adm_e_dot));
+  const tao_pose_t *T_cmd = command_pose(core);
+  if (T_cmd) {
+    memcpy(tel->x_cmd, T_cmd->p, sizeof(T_cmd->p));
+    tao_so3_log(T_cmd->R, tel->x_cmd + 3);
   }
-  out->tel.p_contact = core->p_contact;
-  out->tel.chunk_age_s = chunk_age;
-  out->tel.chunk_seq = core->have_chunk ? core->ref.last_seq : -1;
-  out->tel.frames_skipped = core->ref.frames_skipped;
-  out->tel.adm_saturated = core->adm.saturated;
-  out->tel.rezero_count = core->ftcomp.rezero_done;
-  out->tel.rezero_active = core->ftcomp.rezero_active;
+  tel->p_contact = core->p_contact;
+  tel->chunk_age_s = chunk_age_s;
+  tel->chunk_seq = core->have_chunk ? core->ref.last_seq : -1;
+  tel->frames_skipped = core->ref.frames_skipped;
+  tel->adm_saturated = core->adm.saturated;
+  tel->rezero_count = core->ftcomp.rezero_done;
+  tel->rezero_active = core->ftcomp.rezero_active;
+}
+
+int tao_core_step(tao_core_t *core, const tao_core_input_t *in, tao_core_output_t *out) {
+  memset(out, 0, sizeof(*out));
+  out->cycle = in->cycle;
+  out->t_us = in->t_us;
+  out->tel.chunk_result = -1;
+
+  /* Step 1: the inputs at the door; the measured poses (step 2's, and the observation's tool pose) */
+  input_verdict_t v;
+  uint32_t faults = check_inputs(core, in, &v);
+  measured_poses_t T;
+  const int kin = v.q_ok ? measure_poses(core, in->joints.q, &out->tel.T_tool, &T) : TAO_KIN_EINVAL;
+
+  /* INIT: nothing is commanded before the first valid sample */
+  if (core->modes.mode == TAO_MODE_INIT) {
+    if (!tao_mode_leave_init(&core->modes, v.input_ok && in->feedback_fresh)) {
+      count_faults(core, faults);
+      out->faults = faults;
+      out->mode = TAO_MODE_INIT;
+      memcpy(out->fault_count, core->fault_count, sizeof(out->fault_count));
+      return out->mode;
+    }
+    start_at_measured_pose(core, in);
+  }
+  faults |= feedback_watchdog(core, in, &v);
+
+  /* Step 2: F/T compensation at the measured pose */
+  if (v.input_ok) faults |= kin == TAO_KIN_OK ? compensate_wrench(core, in, &T) : TAO_FAULT_KINEMATICS;
+
+  /* Step 3's input: the chunk that arrived; then the re-zero command (out of contact only) */
+  if (in->chunk && v.time_ok) faults |= offer_chunk(core, in->chunk, in->t_us, out);
+  const double chunk_age = core->have_chunk ? (double)(in->t_us - core->last_chunk_t_us) * 1e-6 : -1.0;
+  const int chunk_fresh = core->have_chunk && chunk_age < core->p.safety.chunk_stale_s;
+  if (in->commands & TAO_CMD_REZERO) faults |= request_rezero(core);
+
+  /* The mode machine: RUN runs the law, HOLD and FAULT hold */
+  faults |= update_mode(core, in, faults, chunk_fresh);
+
+  /* Step 3: the reference at t; RUN: steps 4-7 (gate, contact or position branch, limiter); else hold */
+  double q_pos[TAO_KIN_NJ], qd_pos[TAO_KIN_NJ], wrench_d[6], q_new[TAO_KIN_NJ];
+  tao_refproc_eval(&core->ref, in->t_us, q_pos, qd_pos, wrench_d);
+  uint32_t limits = 0;
+  if (core->modes.mode == TAO_MODE_RUN && v.input_ok)
+    limits = run_law(core, q_pos, qd_pos, wrench_d, q_new, &faults, out);
+  else
+    decelerate_and_hold(core, q_new);
+  for (int j = 0; j < TAO_KIN_NJ; ++j) {
+    core->qd_cmd[j] = (q_new[j] - core->q_cmd[j]) / core->p.dt;
+    core->q_cmd[j] = q_new[j];
+  }
+  core->T_cmd_valid = 0;
+
+  /* The output */
+  count_faults(core, faults);
+  assemble_output(core, faults, limits, q_pos, qd_pos, wrench_d, chunk_age, out);
   return out->mode;
 }
