@@ -2,7 +2,7 @@
 """The scripted experts' success rates over seeded HIL episodes (taohil.expert_success): per task, N episodes
 through the emulator, firmware and the task's expert, the emulator's outcome of each counted.
 
-    tools/expert_success.py --tasks pump wipe --seeds 20
+    tools/expert_success.py --tasks pump wipe peel cut --seeds 20
 """
 import sys
 

@@ -2,6 +2,8 @@
 #pragma once
 #include <gtest/gtest.h>
 
+#include <Eigen/Dense>
+#include <Eigen/Geometry>
 #include <string>
 #include <vector>
 
@@ -31,6 +33,36 @@ inline Command hold_at(const std::vector<double>& q) {
 inline std::vector<double> joints(const Sim& s) {
   std::vector<double> q(static_cast<size_t>(s.num_joints()));
   for (int i = 0; i < s.num_joints(); ++i) q[static_cast<size_t>(i)] = s.q(i);
+  return q;
+}
+
+// q moved so that the tool centre point (link tcp_link) moves by dp [m] and its orientation stays (least-norm
+// steps on a numeric 6 x 7 Jacobian of position and rotation error).
+inline std::vector<double> shift(const Model& m, std::vector<double> q, const Eigen::Vector3d& dp,
+                                 const std::string& tcp_link) {
+  const int link = m.link_index(tcp_link);
+  const Pose T0 = m.fk(q)[static_cast<size_t>(link)];
+  const Eigen::Vector3d goal = T0.translation() + dp;
+  auto error = [&](const std::vector<double>& qq) {
+    const Pose T = m.fk(qq)[static_cast<size_t>(link)];
+    Eigen::Matrix<double, 6, 1> e;
+    e.head<3>() = goal - T.translation();
+    const Eigen::AngleAxisd aa(T0.linear() * T.linear().transpose());
+    e.tail<3>() = aa.angle() * aa.axis();
+    return e;
+  };
+  for (int it = 0; it < 20; ++it) {
+    const Eigen::Matrix<double, 6, 1> e = error(q);
+    if (e.norm() < 1e-9) break;
+    Eigen::Matrix<double, 6, 7> J;
+    for (int j = 0; j < 7; ++j) {
+      std::vector<double> qj = q;
+      qj[static_cast<size_t>(j)] += 1e-7;
+      J.col(j) = (e - error(qj)) / 1e-7;
+    }
+    const Eigen::Matrix<double, 7, 1> dq = J.transpose() * (J * J.transpose()).ldlt().solve(e);
+    for (int j = 0; j < 7; ++j) q[static_cast<size_t>(j)] += dq[j];
+  }
   return q;
 }
 

@@ -15,37 +15,9 @@ namespace {
 
 using test::hold_at;
 using test::load;
+using test::shift;
 
 constexpr const char* kTcp = "right_eraser_tcp_link";
-
-// q moved so that the tool centre moves by dp [m] and its orientation stays (least-norm steps on a numeric
-// 6 x 7 Jacobian of position and rotation error).
-std::vector<double> shift(const Model& m, std::vector<double> q, const Eigen::Vector3d& dp) {
-  const int link = m.link_index(kTcp);
-  const Pose T0 = m.fk(q)[static_cast<size_t>(link)];
-  const Eigen::Vector3d goal = T0.translation() + dp;
-  auto error = [&](const std::vector<double>& qq) {
-    const Pose T = m.fk(qq)[static_cast<size_t>(link)];
-    Eigen::Matrix<double, 6, 1> e;
-    e.head<3>() = goal - T.translation();
-    const Eigen::AngleAxisd aa(T0.linear() * T.linear().transpose());
-    e.tail<3>() = aa.angle() * aa.axis();
-    return e;
-  };
-  for (int it = 0; it < 20; ++it) {
-    const Eigen::Matrix<double, 6, 1> e = error(q);
-    if (e.norm() < 1e-9) break;
-    Eigen::Matrix<double, 6, 7> J;
-    for (int j = 0; j < 7; ++j) {
-      std::vector<double> qj = q;
-      qj[static_cast<size_t>(j)] += 1e-7;
-      J.col(j) = (e - error(qj)) / 1e-7;
-    }
-    const Eigen::Matrix<double, 7, 1> dq = J.transpose() * (J * J.transpose()).ldlt().solve(e);
-    for (int j = 0; j < 7; ++j) q[static_cast<size_t>(j)] += dq[j];
-  }
-  return q;
-}
 
 // The wipe scene (nominal) with its board's top `depth` [m] above the pad's face at q0 (pressed in by that much
 // when the arm holds q0) and one round mark of radius r [m] at the board's centre, under the pad.
@@ -81,9 +53,9 @@ struct WipeRig {
   // Hold q0 (+ offset) for `settle` periods, then slide along u by +-amp [m] at hz for `periods`, the pad kept
   // level (the joints on the parabola through the exact poses at -amp, 0, +amp: a third-order error, microns).
   void slide(double amp, double hz, int periods, int settle = 500, const Eigen::Vector3d& offset = Eigen::Vector3d::Zero()) {
-    const std::vector<double> base = shift(s.model(), q0, offset);
+    const std::vector<double> base = shift(s.model(), q0, offset, kTcp);
     const double a = std::max(amp, 1e-3);
-    const std::vector<double> plus = shift(s.model(), base, a * u), minus = shift(s.model(), base, -a * u);
+    const std::vector<double> plus = shift(s.model(), base, a * u, kTcp), minus = shift(s.model(), base, -a * u, kTcp);
     Command c = hold_at(base);
     for (int k = 0; k < settle + periods && !s.done(); ++k) {
       const double x = k < settle ? 0.0 : amp * std::sin(2 * M_PI * hz * 1e-3 * (k - settle)) / a;
@@ -179,7 +151,7 @@ TEST(Wipe, SlidingPressedOverTheMarkWipesItAndSucceeds) {
   for (size_t c = 0; c < rig.task().ink().size(); ++c) blue += looks[0].rgb[3 * c] < 200;
   EXPECT_LE(blue, 1);
   // Lifted off for more than release_s: the success is final.
-  const std::vector<double> up = shift(rig.s.model(), rig.q0, Eigen::Vector3d(0, 0, 0.02));
+  const std::vector<double> up = shift(rig.s.model(), rig.q0, Eigen::Vector3d(0, 0, 0.02), kTcp);
   for (int k = 0; k < 1000; ++k) {
     const Command c = hold_at(up);
     rig.s.step(&c, false);

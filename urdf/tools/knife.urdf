@@ -9,9 +9,9 @@
   Inertial: the parts below combined (parallel-axis theorem), expressed at the tool body's frame
   (= tool_mount_link):
     0.10 kg at (0, 0, 0.03): holder, cylinder r 0.014 m x 0.06 m
-    0.15 kg at (0, 0, 0.09): steel blade, box 0.16 x 0.002 x 0.06 m (edge length x thickness x height)
-  TCP: middle of the cutting edge (the blade's +z face), 0.12 m from the mount; the edge runs along x (the knife
-  slices along x), the blade presses along +z; the blade's plane is x-z (a cut lies in it)
+    0.15 kg at (0, 0, 0.09): steel blade, box 0.002 x 0.16 x 0.06 m (thickness x edge length x height)
+  TCP: middle of the cutting edge (the blade's +z face), 0.12 m from the mount; the edge runs along y (the knife
+  slices along y), the blade presses along +z; the blade's plane is y-z (a cut lies in it)
   Visual (the cameras): black holder, steel blade.
 -->
 <robot name="tool_knife">
@@ -20,7 +20,7 @@
     <inertial>
       <origin xyz="0 0 0.066" rpy="0 0 0"/>
       <mass value="0.25"/>
-      <inertia ixx="0.00029595" ixy="0" ixz="0" iyy="0.0006159" iyz="0" izz="0.00032985"/>
+      <inertia ixx="0.0006159" ixy="0" ixz="0" iyy="0.00029595" iyz="0" izz="0.00032985"/>
     </inertial>
     <visual>
       <origin xyz="0 0 0.03" rpy="0 0 0"/>
@@ -29,7 +29,7 @@
     </visual>
     <visual>
       <origin xyz="0 0 0.09" rpy="0 0 0"/>
-      <geometry><box size="0.16 0.002 0.06"/></geometry>
+      <geometry><box size="0.002 0.16 0.06"/></geometry>
       <material name="knife_blade_steel"><color rgba="0.78 0.80 0.82 1"/></material>
     </visual>
     <collision>
@@ -38,7 +38,7 @@
     </collision>
     <collision>
       <origin xyz="0 0 0.09" rpy="0 0 0"/>
-      <geometry><box size="0.16 0.002 0.06"/></geometry>
+      <geometry><box size="0.002 0.16 0.06"/></geometry>
     </collision>
   </link>
   <link name="knife_tcp_link"/>

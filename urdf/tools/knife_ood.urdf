@@ -9,8 +9,8 @@
   Inertial: the parts below combined (parallel-axis theorem), expressed at the tool body's frame
   (= tool_mount_link):
     0.10 kg at (0, 0, 0.03): holder, cylinder r 0.014 m x 0.06 m
-    0.13 kg at (0, 0, 0.0975): steel blade, box 0.11 x 0.002 x 0.075 m (edge length x thickness x height)
-  TCP: middle of the cutting edge (the blade's +z face), 0.135 m from the mount; the edge runs along x (the knife slices along x), the blade presses along +z; the blade's plane is x-z (a cut lies in it)
+    0.13 kg at (0, 0, 0.0975): steel blade, box 0.002 x 0.11 x 0.075 m (thickness x edge length x height)
+  TCP: middle of the cutting edge (the blade's +z face), 0.135 m from the mount; the edge runs along y (the knife slices along y), the blade presses along +z; the blade's plane is y-z (a cut lies in it)
   Visual (the cameras): black holder, steel blade.
 -->
 <robot name="tool_knife_ood">
@@ -19,7 +19,7 @@
     <inertial>
       <origin xyz="0 0 0.068152" rpy="0 0 0"/>
       <mass value="0.23"/>
-      <inertia ixx="0.00035341" ixy="0" ixz="0" iyy="0.00048445" iyz="0" izz="0.00014093"/>
+      <inertia ixx="0.00048445" ixy="0" ixz="0" iyy="0.00035341" iyz="0" izz="0.00014093"/>
     </inertial>
     <visual>
       <origin xyz="0 0 0.03" rpy="0 0 0"/>
@@ -28,7 +28,7 @@
     </visual>
     <visual>
       <origin xyz="0 0 0.0975" rpy="0 0 0"/>
-      <geometry><box size="0.11 0.002 0.075"/></geometry>
+      <geometry><box size="0.002 0.11 0.075"/></geometry>
       <material name="knife_blade_steel"><color rgba="0.78 0.80 0.82 1"/></material>
     </visual>
     <collision>
@@ -37,7 +37,7 @@
     </collision>
     <collision>
       <origin xyz="0 0 0.0975" rpy="0 0 0"/>
-      <geometry><box size="0.11 0.002 0.075"/></geometry>
+      <geometry><box size="0.002 0.11 0.075"/></geometry>
     </collision>
   </link>
   <link name="knife_ood_tcp_link"/>

@@ -4,4 +4,4 @@ acts only through the chunk interface the learned policy uses. Shared plumbing: 
 
     python -m tao_experts.pump --seed 3          (tools/hil_run.py --task pump runs it by itself)
 """
-EXPERTS = ("pump", "wipe")  # task name -> module tao_experts.<task>; the other tasks' experts join here
+EXPERTS = ("pump", "wipe", "peel", "cut")  # task name -> module tao_experts.<task>; the other tasks' experts join here

@@ -46,6 +46,18 @@ double Cucumber::angle(const Eigen::Vector3d& p) const {
   return a < 0 ? a + 2 * M_PI : a;
 }
 
+void Cucumber::appearance(const SkinTexture& t, std::vector<ObjectAppearance>* out) const {
+  if (index < 0 || t.w <= 0 || t.h <= 0) return;
+  ObjectAppearance a;
+  a.object = index;
+  a.geom = geom;
+  a.surface = ObjectAppearance::Surface::kSide;
+  a.width = t.w;
+  a.height = t.h;
+  a.rgb = t.rgb;
+  out->push_back(std::move(a));
+}
+
 void SkinTexture::reset(int width, int height, const double skin_rgb[3]) {
   w = width;
   h = height;

@@ -12,6 +12,8 @@
 
 namespace tao::sim {
 
+struct SkinTexture;
+
 struct Cucumber {
   int index = -1;  // its scene object
   std::string name;
@@ -34,6 +36,8 @@ struct Cucumber {
   Eigen::Vector3d radial(const Eigen::Vector3d& p) const;
   // Angle of p around the axis, atan2(y, x) in the object frame, in [0, 2 pi) [rad]: the texture's column.
   double angle(const Eigen::Vector3d& p) const;
+  // Texture t on the cylinder's side, for the cameras (Task::appearance).
+  void appearance(const SkinTexture& t, std::vector<ObjectAppearance>* out) const;
 };
 
 // The side surface as an rgb8 texture of w x h texels (row-major, row 0 = the -length/2 end), every texel the

@@ -118,12 +118,12 @@ int CutTask::deepest() const {
 void CutTask::engage(Engagement* g) const {
   g->w_edge.assign(static_cast<size_t>(p_.columns), NAN);
   if (!blade_) return;
-  // The edge: the blade box's +x face, its middle line along the box's z (world).
+  // The edge: the blade box's +z face, its middle line along the box's y (world; urdf/tools/knife.urdf).
   dVector3 L;
   dGeomBoxGetLengths(blade_, L);
   const dReal* R = dGeomGetRotation(blade_);
-  const Eigen::Vector3d c = vec3(dGeomGetPosition(blade_)), bx(R[0], R[4], R[8]), bz(R[2], R[6], R[10]);
-  const Eigen::Vector3d e0 = c + 0.5 * L[0] * bx - 0.5 * L[2] * bz, e1 = c + 0.5 * L[0] * bx + 0.5 * L[2] * bz;
+  const Eigen::Vector3d c = vec3(dGeomGetPosition(blade_)), by(R[1], R[5], R[9]), bz(R[2], R[6], R[10]);
+  const Eigen::Vector3d e0 = c + 0.5 * L[2] * bz - 0.5 * L[1] * by, e1 = c + 0.5 * L[2] * bz + 0.5 * L[1] * by;
   // The cut plane's frame: s along the axis, w up (across it), u = w x s.
   const Eigen::Vector3d ea = cuc_.axis(), ew = cuc_.up(), eu = ew.cross(ea), o = cuc_.centre();
   const double s0 = (e0 - o).dot(ea), s1 = (e1 - o).dot(ea), u0 = (e0 - o).dot(eu), u1 = (e1 - o).dot(eu);
@@ -334,6 +334,12 @@ void CutTask::texture(SkinTexture* t) const {
       if (d.dot(ew) > K.front[static_cast<size_t>(i)] + 1e-9) t->set(col, row, p_.cut_rgb);
     }
   }
+}
+
+void CutTask::appearance(std::vector<ObjectAppearance>* out) const {
+  SkinTexture t;
+  texture(&t);
+  cuc_.appearance(t, out);
 }
 
 std::unique_ptr<Task> make_cut_task() { return std::make_unique<CutTask>(); }

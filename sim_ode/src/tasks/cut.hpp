@@ -7,8 +7,8 @@
 // A cut (a kerf) lies in the plane across the axis where the blade first entered, at axial position s_k. Its
 // cross-section (a disk of radius r) is split into N columns of width du = 2r/N across it; column i (at u_i)
 // holds the height of its cut front w_f,i (from w_top,i = sqrt(r^2 - u_i^2) down to w_bot,i = -w_top,i; w up).
-// The blade's edge is the +x face's middle line of the tool's box (the knife URDF's convention: it cuts along
-// +x); at column i it is at height w_e,i. Per physics step, over the columns the edge crosses (Winkler
+// The blade's edge is the +z face's middle line of the tool's box, along its y (urdf/tools/knife.urdf: the blade
+// presses along +z, slices along y); at column i it is at height w_e,i. Per physics step, over the columns the edge crosses (Winkler
 // foundation with a rigid-plastic yield):
 //     e_i  = w_f,i - w_e,i                                    the edge's indentation ahead of the front   [m]
 //     f_i  = clamp(k' e_i + c' v_in, 0, rho(v_t)) du          the flesh's push back on that column        [N]
@@ -77,6 +77,7 @@ class CutTask final : public Task {
   void truth(std::vector<ObjectState>* objects) const override;
   void evaluate() override;
   void finish() override;
+  void appearance(std::vector<ObjectAppearance>* out) const override;  // the cut on the skin (texture())
 
   const Cucumber& cucumber() const { return cuc_; }
   const CutParams& params() const { return p_; }

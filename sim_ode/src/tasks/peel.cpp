@@ -209,6 +209,12 @@ void PeelTask::texture(SkinTexture* t) const {
   if (active_) paint(run_);
 }
 
+void PeelTask::appearance(std::vector<ObjectAppearance>* out) const {
+  SkinTexture t;
+  texture(&t);
+  cuc_.appearance(t, out);
+}
+
 std::unique_ptr<Task> make_peel_task() { return std::make_unique<PeelTask>(); }
 
 }  // namespace tao::sim

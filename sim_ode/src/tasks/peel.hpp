@@ -56,6 +56,7 @@ class PeelTask final : public Task {
   void truth(std::vector<ObjectState>* objects) const override;
   void evaluate() override;
   void finish() override;
+  void appearance(std::vector<ObjectAppearance>* out) const override;  // the strips on the skin (texture())
 
   const Cucumber& cucumber() const { return cuc_; }
   const PeelParams& params() const { return p_; }

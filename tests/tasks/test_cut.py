@@ -1,0 +1,33 @@
+"""Cutting Cucumber end to end (issue 15): the expert through the firmware saws through the cucumber onto the board;
+pressing without slicing, sawing too lightly and chopping at several places fail for those reasons; OOD mounts the
+other knife (its edge 15 mm further out: the contact comes earlier; duller); the same seed repeats exactly."""
+from task_harness import TaskSuite
+from tao_experts.cut import CutExpert
+
+
+def first_contact_cycle(run):
+    return next(t.cycle for t in run.truths() if t.task_contact)
+
+
+class TestCut(TaskSuite):
+    TASK = "cut"
+    EXPERT = CutExpert
+
+    def check_ood(self, id_run, ood_run):
+        assert any(c.startswith('robot.tool = "../../../urdf/tools/knife_ood.urdf"') for c in ood_run.outcome["conditions"])
+        assert "task.sharpness = 0.6 (ood)" in ood_run.outcome["conditions"]
+        # The same plan (seed) meets the cucumber sooner with the taller blade.
+        assert first_contact_cycle(ood_run) < first_contact_cycle(id_run)
+
+    def test_the_cut_deepens_only_while_the_edge_presses_and_ends_on_the_board(self, task_tmp, binaries):
+        r = self.run(task_tmp, self.SEEDS[0])
+        truths = r.truths()
+        cuc = [r.object(t, "cucumber") for t in truths]
+        area = [c.cut_area for c in cuc]
+        assert area[0] == 0.0 and max(area) == 1.0
+        assert all(b >= a for a, b in zip(area, area[1:])), "a cut never closes"
+        for prev, t, a, b in zip(truths, truths[1:], area, area[1:]):
+            if b > a:
+                assert t.task_contact or prev.task_contact, f"cut at cycle {t.cycle} without contact"
+        # Through: the cut's depth is the cucumber's diameter (the edge on the board).
+        assert abs(max(c.cut_depth for c in cuc) - 2 * cuc[0].size[0]) < 1e-9
