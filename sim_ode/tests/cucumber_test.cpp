@@ -80,13 +80,13 @@ TEST(Peel, AStripComesOffOnlyInsideTheForceBand) {
     bool strip;
   } cases[] = {{0.0008, 2.0, 9.0, true}, {0.003, 9.0, 30.0, false}, {0.0002, 0.0, 2.0, false}};
   for (const Case& c : cases) {
-    CucumberRig rig("tasks/peel.toml", "right_peeler_tcp_link", c.depth, 0.0);
-    rig.hold(300, -0.06 * rig.axis);
+    CucumberRig rig("tasks/peel.toml", "right_peeler_tcp_link", c.depth, 0.06);  // the blade at s = -60 mm
+    rig.hold(300);
     const double f_still = peel(rig.s).normal_force();
     EXPECT_GT(f_still, c.f_lo) << c.depth;
     EXPECT_LT(f_still, c.f_hi) << c.depth;
     EXPECT_EQ(peel(rig.s).longest(), 0.0) << "no strip without sliding along the axis";
-    rig.slide(-0.06, 0.06, 0.05);
+    rig.slide(0.0, 0.12, 0.05);
     if (c.strip) {
       // 120 mm slid; the strip is the interval the contact point swept while peeling, less the slow ends.
       EXPECT_GT(peel(rig.s).longest(), 0.10) << c.depth;
@@ -99,9 +99,9 @@ TEST(Peel, AStripComesOffOnlyInsideTheForceBand) {
 }
 
 TEST(Peel, TheTextureShowsTheStripOnTheSkin) {
-  CucumberRig rig("tasks/peel.toml", "right_peeler_tcp_link", 0.0008, 0.0);
-  rig.hold(300, -0.06 * rig.axis);
-  rig.slide(-0.06, 0.06, 0.05);
+  CucumberRig rig("tasks/peel.toml", "right_peeler_tcp_link", 0.0008, 0.06);
+  rig.hold(300);
+  rig.slide(0.0, 0.12, 0.05);
   std::vector<ObjectAppearance> looks;
   rig.s.task()->appearance(&looks);
   ASSERT_EQ(looks.size(), 1u);
@@ -126,10 +126,13 @@ TEST(Cut, APushedEdgeMeetsThePushResistanceAcrossItsChordAndTheSensorReadsIt) {
   const CutTask& t = cut(rig.s);
   ASSERT_EQ(t.kerfs().size(), 1u);
   const double r = t.cucumber().radius;
-  const double chord = 2.0 * std::sqrt(r * r - (r - depth) * (r - depth));
-  // Still: the flesh yields where it cannot hold the edge; it holds it with rho_push per metre of edge in it
-  // (within a column's width at either end of the chord).
-  EXPECT_NEAR(t.normal_force(), t.resistance(0.0) * chord, t.resistance(0.0) * 2 * (2 * r / t.params().columns));
+  auto chord = [&](double d) { return 2.0 * std::sqrt(r * r - (r - d) * (r - d)); };  // at depth d under the top
+  // Still: the flesh yields where it cannot hold the edge (indented by more than rho / k' = 3.3 mm) and holds it
+  // there with rho_push per metre of edge; nearer the chord's ends it holds it elastically with less. So the
+  // force lies between rho_push over the yielded chord and rho_push over the whole chord in the flesh.
+  const double yield_depth = t.resistance(0.0) / t.params().flesh_stiffness;
+  EXPECT_GT(t.normal_force(), t.resistance(0.0) * chord(depth - yield_depth));
+  EXPECT_LT(t.normal_force(), t.resistance(0.0) * chord(depth));
   EXPECT_NEAR(t.slicing_speed(), 0.0, 1e-3);
   // The element loads the wrist sensor as a contact would: the reading's change is the flesh's force.
   Eigen::Vector3d d;

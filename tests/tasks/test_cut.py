@@ -29,5 +29,7 @@ class TestCut(TaskSuite):
         for prev, t, a, b in zip(truths, truths[1:], area, area[1:]):
             if b > a:
                 assert t.task_contact or prev.task_contact, f"cut at cycle {t.cycle} without contact"
-        # Through: the cut's depth is the cucumber's diameter (the edge on the board).
-        assert abs(max(c.cut_depth for c in cuc) - 2 * cuc[0].size[0]) < 1e-9
+        # Through: the cut's depth at the axis is the cucumber's diameter (the edge on the board); the middle
+        # column is half a column (0.3 mm) off the axis: its chord is 2 r sqrt(1 - 1/4096) long.
+        d = 2 * cuc[0].size[0]
+        assert abs(max(c.cut_depth for c in cuc) - d * (1 - 1 / 4096) ** 0.5) < 1e-9

@@ -6,7 +6,7 @@ import dataclasses
 
 import numpy as np
 
-from .common import body, rot_z
+from .common import Expert, Plan, body, rot_z
 
 
 @dataclasses.dataclass
@@ -44,3 +44,27 @@ def align(R0: np.ndarray, direction: np.ndarray, column: int) -> tuple[np.ndarra
     d = sign * d
     turn = np.arctan2(y[0] * d[1] - y[1] * d[0], y @ d)
     return rot_z(turn) @ R0, sign
+
+
+class CucumberExpert(Expert):
+    """The peel and cut experts' common opening: a person's free reach to above a point on the skin."""
+
+    cuc: Cucumber
+
+    def reach(self, p0, R0, R, target, across, along, turn: float) -> Plan:
+        """A plan from (p0, R0): via a bowed waypoint to above `target` (on the skin) at a drawn height, aiming a
+        few mm off (along `across` and `along`), then the correction onto it; the tool turned to R on the way
+        (by `turn` [rad] about its z until the correction). Draws, in this order: speed, path bow, approach
+        height, aim error."""
+        rng = self.rng
+        self.speed = rng.uniform(0.8, 1.25)
+        bow = rng.uniform(-0.015, 0.015, size=2)
+        self.above = rng.uniform(0.025, 0.04)
+        aim = np.clip(rng.normal(0.0, 0.004, size=2), -0.008, 0.008)
+        hover = target + self.cuc.up * self.above
+        mid = 0.5 * (p0 + hover) + np.array([bow[0], bow[1], 0.015])
+        pl = Plan(p0, R0)
+        pl.move(mid, 0.8 / self.speed, R @ rot_z(turn), label="free")
+        pl.move(hover + aim[0] * across + aim[1] * along, 0.8 / self.speed, label="free")
+        pl.move(hover, 0.4 / self.speed, R, label="correct")
+        return pl

@@ -16,8 +16,9 @@ Plan (from the first truth: the cucumber's pose, radius and length):
            the press eases to half, and the admittance stops the edge on the board
   look     one more stroke pressing; then the truth's cut: saw again (at most twice) or
   release  F_d -> 0, lift out of the cut 6 cm above the board (gate still on), gate off, back up
-Variation from --seed, drawn in this order: speed, path bow, approach height, aim error, force, stroke amplitude
-and frequency, descent time, where along the cucumber, the knife's turn.
+Variation from --seed, drawn in this order: force, stroke amplitude and frequency, descent time, where along the
+cucumber, the knife's turn, then the reach's speed, path bow, approach height, aim error
+(cucumber.CucumberExpert.reach).
 """
 from __future__ import annotations
 
@@ -25,8 +26,8 @@ import sys
 
 import numpy as np
 
-from .common import Expert, Plan, constant, main, minjerk, ramp
-from .cucumber import align, cucumber
+from .common import Plan, constant, main, minjerk, ramp
+from .cucumber import CucumberExpert, align, cucumber
 
 MU_HAT = 0.3      # the flesh's drag on the blade, per newton pressed, a person saws against [-]
 F_TOUCH = 2.0     # [N] the edge resting on the skin before the saw
@@ -35,7 +36,7 @@ MORE = 2          # extra rounds of strokes if not through
 EASE = 0.5        # the press falls by this fraction near the board [-] (ease())
 
 
-class CutExpert(Expert):
+class CutExpert(CucumberExpert):
     """Scripted expert of the cut task (privileged: the cucumber's pose and the cut from TAO_SIM_TRUTH)."""
 
     task = "cut"
@@ -48,10 +49,6 @@ class CutExpert(Expert):
     def plan(self, state, truth, p0, R0) -> Plan:
         rng = self.rng
         self.cuc = c = cucumber(truth)
-        speed = rng.uniform(0.8, 1.25)
-        bow = rng.uniform(-0.015, 0.015, size=2)
-        above = rng.uniform(0.025, 0.04)
-        aim = np.clip(rng.normal(0.0, 0.004, size=2), -0.008, 0.008)
         self.f_cut = rng.uniform(10.0, 14.0)
         self.amp = rng.uniform(0.02, 0.028)
         self.freq = rng.uniform(1.3, 1.7)
@@ -64,21 +61,15 @@ class CutExpert(Expert):
         self.R = R
         self.u = R[:, 1] - R[2, 1] * np.array([0.0, 0.0, 1.0])  # the slicing direction (the edge: the tool's y)
         self.u /= np.linalg.norm(self.u)
-        self.speed = speed
         self.more = 0
         self.depth_frac = 0.0  # the cut's depth / the diameter, from the latest truth
         self.phase = "saw"
-        self.say(f"cucumber r {c.radius * 1e3:.1f} mm, cut at {self.s_cut * 1e3:+.0f} mm, top at "
-                 f"{np.round(c.top(self.s_cut), 4).tolist()}; saw {self.f_cut:.1f} N, +-{self.amp * 1e3:.0f} mm at "
-                 f"{self.freq:.2f} Hz")
-        pl = Plan(p0, R0)
         top = c.top(self.s_cut)
-        hover = top + c.up * above
-        mid = 0.5 * (p0 + hover) + np.array([bow[0], bow[1], 0.015])
-        Rt = R @ np.array([[np.cos(turn), -np.sin(turn), 0], [np.sin(turn), np.cos(turn), 0], [0, 0, 1.0]])
-        pl.move(mid, 0.8 / speed, Rt, label="free")
-        pl.move(hover + aim[0] * self.u + aim[1] * c.axis, 0.8 / speed, label="free")
-        pl.move(hover, 0.4 / speed, R, label="correct")
+        pl = self.reach(p0, R0, R, top, self.u, c.axis, turn)
+        speed, above = self.speed, self.above
+        self.say(f"cucumber r {c.radius * 1e3:.1f} mm, cut at {self.s_cut * 1e3:+.0f} mm, top at "
+                 f"{np.round(top, 4).tolist()}; saw {self.f_cut:.1f} N, +-{self.amp * 1e3:.0f} mm at "
+                 f"{self.freq:.2f} Hz")
         if self.mistake == "chop":
             self.chops(pl)
             return pl

@@ -14,8 +14,8 @@ Plan (from the first truth: the cucumber's pose, radius and length):
            behind its reference)
   look     pressing in place; then the truth's longest strip: stroke again (at most once) or
   release  F_d -> 0, lift 3 cm (gate still on), gate off, back up
-Variation from --seed, drawn in this order: speed, path bow, approach height, aim error, force, stroke speed, the
-two end margins, the peeler's turn.
+Variation from --seed, drawn in this order: force, stroke speed, the two end margins, the peeler's turn, then the
+reach's speed, path bow, approach height, aim error (cucumber.CucumberExpert.reach).
 """
 from __future__ import annotations
 
@@ -23,8 +23,8 @@ import sys
 
 import numpy as np
 
-from .common import Expert, Plan, constant, main, ramp
-from .cucumber import align, cucumber
+from .common import Plan, constant, main, ramp
+from .cucumber import CucumberExpert, align, cucumber
 
 SKIN_K_NOMINAL = 6000.0  # [N/m] the expert's idea of the skin under the blade: the reference sinks F/k below it
 MU_HAT = 0.3             # the friction of the blade on the skin a person learned to pull against [-]
@@ -32,7 +32,7 @@ CORRECTIONS = 1          # strokes again if the strip broke
 PEEL_FRACTION = 0.5      # the paper's criterion (the expert checks its strip against it)
 
 
-class PeelExpert(Expert):
+class PeelExpert(CucumberExpert):
     """Scripted expert of the peel task (privileged: the cucumber's pose and the strips from TAO_SIM_TRUTH)."""
 
     task = "peel"
@@ -45,10 +45,6 @@ class PeelExpert(Expert):
     def plan(self, state, truth, p0, R0) -> Plan:
         rng = self.rng
         self.cuc = c = cucumber(truth)
-        speed = rng.uniform(0.8, 1.25)
-        bow = rng.uniform(-0.015, 0.015, size=2)
-        above = rng.uniform(0.025, 0.04)
-        aim = np.clip(rng.normal(0.0, 0.004, size=2), -0.008, 0.008)
         self.f_peel = rng.uniform(4.0, 6.0)
         self.v_stroke = rng.uniform(0.05, 0.08)
         m0, m1 = rng.uniform(0.012, 0.025, size=2)
@@ -63,21 +59,14 @@ class PeelExpert(Expert):
         if self.mistake == "short":
             self.s1 = self.s0 + sign * 0.04
         self.depth = self.f_peel / SKIN_K_NOMINAL
-        self.speed = speed
         self.corrections = 0
         self.phase = "stroke"
+        start = c.top(self.s0)
+        pl = self.reach(p0, R0, R, start, np.cross(c.up, self.d), self.d, turn)
+        speed, above = self.speed, self.above
         self.say(f"cucumber r {c.radius * 1e3:.1f} mm x {c.length * 1e3:.0f} mm, top at "
                  f"{np.round(c.top(0.0), 4).tolist()}; peel {self.f_peel:.1f} N at {self.v_stroke:.3f} m/s over "
                  f"{abs(self.s1 - self.s0) * 1e3:.0f} mm")
-        pl = Plan(p0, R0)
-        start = c.top(self.s0)
-        hover = start + c.up * above
-        mid = 0.5 * (p0 + hover) + np.array([bow[0], bow[1], 0.015])
-        u = np.cross(c.up, self.d)
-        pl.move(mid, 0.8 / speed, R @ np.array([[np.cos(turn), -np.sin(turn), 0], [np.sin(turn), np.cos(turn), 0],
-                                                 [0, 0, 1.0]]), label="free")
-        pl.move(hover + aim[0] * u + aim[1] * self.d, 0.8 / speed, label="free")
-        pl.move(hover, 0.4 / speed, R, label="correct")
         if self.mistake == "hover":  # by position, the blade 1 cm above the skin all along
             pl.move(start + c.up * 0.01, 0.6 / speed, label="approach (mistake)")
             pl.move(c.top(self.s1) + c.up * 0.01, abs(self.s1 - self.s0) / self.v_stroke, label="air stroke (mistake)")

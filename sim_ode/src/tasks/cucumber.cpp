@@ -6,6 +6,13 @@
 
 namespace tao::sim {
 
+void decide(TaskOutcome* out, TaskOutcome::Status status, const char* code, const std::string& reason, bool final) {
+  out->status = status;
+  out->code = code;
+  out->reason = reason;
+  out->final = final;
+}
+
 bool Cucumber::build(int object, const ObjectSpec& spec, const Pose& at, ObjectBuilder* b, bool robot_passes,
                      const char* task, std::string* err) {
   if (spec.kind != ObjectKind::kCucumber || index >= 0 || !spec.fixed) {

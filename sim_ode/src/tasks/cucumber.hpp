@@ -14,6 +14,9 @@ namespace tao::sim {
 
 struct SkinTexture;
 
+// Set an outcome's status, code, reason and finality at once (the peel's and the cut's decisions).
+void decide(TaskOutcome* out, TaskOutcome::Status status, const char* code, const std::string& reason, bool final);
+
 struct Cucumber {
   int index = -1;  // its scene object
   std::string name;

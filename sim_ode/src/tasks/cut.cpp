@@ -277,7 +277,7 @@ void CutTask::evaluate() {
       std::ostringstream msg;
       msg << cuc_.name << ": cut through (" << 2e3 * cuc_.radius << " mm across, " << 1e3 * (K.s + 0.5 * cuc_.length)
           << " mm from its end)";
-      decide(TaskOutcome::Status::kSuccess, "cut_through", msg.str(), false);
+      decide(&outcome_, TaskOutcome::Status::kSuccess, "cut_through", msg.str(), false);
     }
   }
   if (through_ && !outcome_.final && periods_off_ * dt_ >= p_.release_s) outcome_.final = true;  // knife lifted
@@ -309,14 +309,7 @@ void CutTask::finish() {
   }
   std::ostringstream msg;
   msg << cuc_.name << ": " << code << ", " << 100 * outcome_.value << " % of the section cut: " << why.str();
-  decide(TaskOutcome::Status::kFailure, code, msg.str(), true);
-}
-
-void CutTask::decide(TaskOutcome::Status status, const char* code, const std::string& reason, bool final) {
-  outcome_.status = status;
-  outcome_.code = code;
-  outcome_.reason = reason;
-  outcome_.final = final;
+  decide(&outcome_, TaskOutcome::Status::kFailure, code, msg.str(), true);
 }
 
 void CutTask::texture(SkinTexture* t) const {

@@ -99,7 +99,6 @@ class CutTask final : public Task {
  private:
   struct Engagement;
   void engage(Engagement* g) const;  // from the blade geom's state now
-  void decide(TaskOutcome::Status status, const char* code, const std::string& reason, bool final);
 
   CutParams p_;
   Cucumber cuc_;

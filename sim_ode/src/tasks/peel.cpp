@@ -158,7 +158,7 @@ void PeelTask::evaluate() {
     std::ostringstream msg;
     msg << cuc_.name << ": peeled (a continuous strip of " << outcome_.value * 1e3 << " mm, more than half its "
         << cuc_.length * 1e3 << " mm)";
-    decide(TaskOutcome::Status::kSuccess, "peeled", msg.str(), false);
+    decide(&outcome_, TaskOutcome::Status::kSuccess, "peeled", msg.str(), false);
   }
   if (peeled_ && !outcome_.final && periods_off_ * dt_ >= p_.release_s) outcome_.final = true;  // blade lifted off
 }
@@ -189,14 +189,7 @@ void PeelTask::finish() {
   std::ostringstream msg;
   msg << cuc_.name << ": " << code << ", longest strip " << outcome_.value * 1e3 << " mm <= "
       << outcome_.threshold * 1e3 << " mm: " << why.str();
-  decide(TaskOutcome::Status::kFailure, code, msg.str(), true);
-}
-
-void PeelTask::decide(TaskOutcome::Status status, const char* code, const std::string& reason, bool final) {
-  outcome_.status = status;
-  outcome_.code = code;
-  outcome_.reason = reason;
-  outcome_.final = final;
+  decide(&outcome_, TaskOutcome::Status::kFailure, code, msg.str(), true);
 }
 
 void PeelTask::texture(SkinTexture* t) const {

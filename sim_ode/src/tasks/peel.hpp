@@ -77,7 +77,6 @@ class PeelTask final : public Task {
 
  private:
   void close_strip();
-  void decide(TaskOutcome::Status status, const char* code, const std::string& reason, bool final);
 
   PeelParams p_;
   Cucumber cuc_;
