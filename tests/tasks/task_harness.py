@@ -47,6 +47,10 @@ class Run:
     def object(self, truth, name: str):
         return next(o for o in truth.objects if o.name == name)
 
+    def first_contact_cycle(self) -> int:
+        """The first cycle whose truth has the task's contact c_t."""
+        return next(t.cycle for t in self.truths() if t.task_contact)
+
 
 def episode(tmp_root: str, task: str, seed: int, variant: str = "id", mistake: str | None = None,
             repeat: int = 0, timeout: float = 240.0) -> Run:

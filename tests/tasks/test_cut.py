@@ -5,10 +5,6 @@ from task_harness import TaskSuite
 from tao_experts.cut import CutExpert
 
 
-def first_contact_cycle(run):
-    return next(t.cycle for t in run.truths() if t.task_contact)
-
-
 class TestCut(TaskSuite):
     TASK = "cut"
     EXPERT = CutExpert
@@ -17,7 +13,7 @@ class TestCut(TaskSuite):
         assert any(c.startswith('robot.tool = "../../../urdf/tools/knife_ood.urdf"') for c in ood_run.outcome["conditions"])
         assert "task.sharpness = 0.6 (ood)" in ood_run.outcome["conditions"]
         # The same plan (seed) meets the cucumber sooner with the taller blade.
-        assert first_contact_cycle(ood_run) < first_contact_cycle(id_run)
+        assert ood_run.first_contact_cycle() < id_run.first_contact_cycle()
 
     def test_the_cut_deepens_only_while_the_edge_presses_and_ends_on_the_board(self, task_tmp, binaries):
         r = self.run(task_tmp, self.SEEDS[0])
