@@ -53,21 +53,28 @@ static int at_rest(const double qd[TAO_KIN_NJ]) {
 }
 
 uint32_t tao_mode_update(tao_safety_mode_t *m, const tao_mode_event_t *ev) {
+  /* At most one transition per cycle, so a cycle that clears a fault ends in HOLD whatever else it brings. */
   uint32_t raised = 0;
   const uint32_t fatal = ev->faults & (uint32_t)TAO_FAULTS_FATAL;
+  if (!ev->enable) m->await_enable_edge = 0; /* ENABLE released: the next ENABLE is a new request */
   if (fatal) {
     m->faults_latched |= fatal;
     m->mode = TAO_MODE_FAULT;
-  } else if (m->mode == TAO_MODE_FAULT && ev->clear_fault) {
-    m->faults_latched = 0;
-    m->mode = TAO_MODE_HOLD;
+  } else if (m->mode == TAO_MODE_FAULT) {
+    if (ev->clear_fault) {
+      m->faults_latched = 0;
+      m->mode = TAO_MODE_HOLD;
+      m->await_enable_edge = ev->enable; /* a reset never restarts motion: ENABLE held through it must be re-given */
+    }
+  } else if (m->mode == TAO_MODE_RUN) {
+    if (!ev->enable || !ev->chunk_fresh) {
+      if (!ev->chunk_fresh) raised |= TAO_FAULT_CHUNK_STALE;
+      m->mode = TAO_MODE_HOLD;
+    }
+  } else if (m->mode == TAO_MODE_HOLD) {
+    if (ev->enable && !m->await_enable_edge && ev->chunk_fresh && ev->can_resume && at_rest(ev->qd_cmd))
+      m->mode = TAO_MODE_RUN;
   }
-  if (m->mode == TAO_MODE_RUN && (!ev->enable || !ev->chunk_fresh)) {
-    if (!ev->chunk_fresh) raised |= TAO_FAULT_CHUNK_STALE;
-    m->mode = TAO_MODE_HOLD;
-  }
-  if (m->mode == TAO_MODE_HOLD && ev->enable && ev->chunk_fresh && ev->can_resume && at_rest(ev->qd_cmd))
-    m->mode = TAO_MODE_RUN;
   return raised;
 }
 

@@ -1,6 +1,8 @@
 // The q_cmd limiter, decelerate-and-hold and the mode machine alone.
 #include <gtest/gtest.h>
 
+#include <string>
+
 #include <cmath>
 #include <random>
 
@@ -92,7 +94,7 @@ tao_mode_event_t Event(uint32_t faults, int enable, int clear, int fresh, bool a
 uint32_t Update(tao_safety_mode_t *m, tao_mode_event_t ev) { return tao_mode_update(m, &ev); }
 
 TEST(ModeMachine, InitLeavesForHoldOnTheFirstValidSampleOnly) {
-  tao_safety_mode_t m{TAO_MODE_INIT, 0};
+  tao_safety_mode_t m{TAO_MODE_INIT, 0, 0};
   EXPECT_EQ(tao_mode_leave_init(&m, 0), 0);
   EXPECT_EQ(m.mode, TAO_MODE_INIT);
   EXPECT_EQ(tao_mode_leave_init(&m, 1), 1);
@@ -100,7 +102,7 @@ TEST(ModeMachine, InitLeavesForHoldOnTheFirstValidSampleOnly) {
 }
 
 TEST(ModeMachine, HoldRunHoldAndTheStaleChunk) {
-  tao_safety_mode_t m{TAO_MODE_HOLD, 0};
+  tao_safety_mode_t m{TAO_MODE_HOLD, 0, 0};
   EXPECT_EQ(Update(&m, Event(0, 1, 0, 1, /*at rest*/ false)), 0u);
   EXPECT_EQ(m.mode, TAO_MODE_HOLD) << "RUN starts only from a command at rest";
   tao_mode_event_t no_ref = Event(0, 1, 0, 1);
@@ -118,7 +120,7 @@ TEST(ModeMachine, HoldRunHoldAndTheStaleChunk) {
 }
 
 TEST(ModeMachine, FatalFaultsLatchAndClearOnlyOnACleanCycle) {
-  tao_safety_mode_t m{TAO_MODE_RUN, 0};
+  tao_safety_mode_t m{TAO_MODE_RUN, 0, 0};
   const uint32_t nonfatal = TAO_FAULT_CHUNK_INVALID | TAO_FAULT_CYCLE_SKIPPED;
   Update(&m, Event(nonfatal, 1, 0, 1));
   EXPECT_EQ(m.mode, TAO_MODE_RUN);
@@ -136,6 +138,86 @@ TEST(ModeMachine, FatalFaultsLatchAndClearOnlyOnACleanCycle) {
   tao_mode_fault(&m, TAO_FAULT_KINEMATICS);
   EXPECT_EQ(m.mode, TAO_MODE_FAULT);
   EXPECT_EQ(m.faults_latched, (uint32_t)TAO_FAULT_KINEMATICS);
+}
+
+// Every edge of the mode machine against the table of allowed transitions (tao/safety.h), over every combination
+// of what a cycle can bring: the edge taken must be in the table, and it must be the one the table's row selects.
+TEST(ModeMachine, EveryEdgeAgainstTheTableOfAllowedTransitions) {
+  const int kModes[] = {TAO_MODE_HOLD, TAO_MODE_RUN, TAO_MODE_FAULT};
+  struct Edge {
+    int from, to;
+  };
+  const Edge allowed[] = {{TAO_MODE_HOLD, TAO_MODE_RUN},  {TAO_MODE_RUN, TAO_MODE_HOLD},  {TAO_MODE_HOLD, TAO_MODE_FAULT},
+                          {TAO_MODE_RUN, TAO_MODE_FAULT}, {TAO_MODE_FAULT, TAO_MODE_FAULT}, {TAO_MODE_FAULT, TAO_MODE_HOLD}};
+  auto is_allowed = [&](int from, int to) {
+    if (from == to) return true;
+    for (const Edge &e : allowed)
+      if (e.from == from && e.to == to) return true;
+    return false;
+  };
+  const uint32_t kFaults[] = {0u, TAO_FAULT_CHUNK_INVALID | TAO_FAULT_CYCLE_SKIPPED, TAO_FAULT_FEEDBACK_LOST};
+  int edges_seen[4][4] = {};
+  for (int from : kModes)
+    for (uint32_t faults : kFaults)
+      for (int bits = 0; bits < 64; ++bits) {
+        const int enable = bits & 1, clear = (bits >> 1) & 1, fresh = (bits >> 2) & 1, resume = (bits >> 3) & 1;
+        const bool rest = (bits >> 4) & 1;
+        const int await = (bits >> 5) & 1;
+        tao_safety_mode_t m{from, from == TAO_MODE_FAULT ? (uint32_t)TAO_FAULT_TIME : 0u, await};
+        tao_mode_event_t ev = Event(faults, enable, clear, fresh, rest);
+        ev.can_resume = resume;
+        const uint32_t raised = tao_mode_update(&m, &ev);
+        // the row of the table that applies, in its order
+        const bool fatal = (faults & TAO_FAULTS_FATAL) != 0;
+        int want = from;
+        if (fatal)
+          want = TAO_MODE_FAULT;
+        else if (from == TAO_MODE_FAULT && clear)
+          want = TAO_MODE_HOLD;
+        else if (from == TAO_MODE_RUN && (!enable || !fresh))
+          want = TAO_MODE_HOLD;
+        else if (from == TAO_MODE_HOLD && enable && fresh && resume && rest && !await)
+          want = TAO_MODE_RUN;
+        const std::string what = std::string(tao_mode_name(from)) + " faults=" + std::to_string(faults) +
+                                 " bits=" + std::to_string(bits);
+        ASSERT_TRUE(is_allowed(from, m.mode)) << what << " -> " << tao_mode_name(m.mode);
+        ASSERT_EQ(m.mode, want) << what;
+        edges_seen[from][m.mode] = 1;
+        EXPECT_EQ(raised, from == TAO_MODE_RUN && !fatal && !fresh ? (uint32_t)TAO_FAULT_CHUNK_STALE : 0u) << what;
+        if (fatal) {
+          EXPECT_TRUE(m.faults_latched & TAO_FAULT_FEEDBACK_LOST) << what;
+        }
+        if (want == TAO_MODE_HOLD && from == TAO_MODE_FAULT) {
+          EXPECT_EQ(m.faults_latched, 0u) << what;
+          EXPECT_EQ(m.await_enable_edge, enable) << what << ": a reset with ENABLE held must not restart motion";
+        }
+      }
+  for (const Edge &e : allowed) EXPECT_TRUE(edges_seen[e.from][e.to]) << e.from << "->" << e.to << " never taken";
+  EXPECT_FALSE(edges_seen[TAO_MODE_FAULT][TAO_MODE_RUN]);
+}
+
+// The issue-12 case: ENABLE held and chunks arriving while a fault is cleared. The clear ends in HOLD, and HOLD stays
+// until ENABLE is released and given again.
+TEST(ModeMachine, AFaultResetWithEnableHeldEndsInHoldUntilEnableIsGivenAgain) {
+  tao_safety_mode_t m{TAO_MODE_RUN, 0, 0};
+  Update(&m, Event(TAO_FAULT_WRENCH_LIMIT, 1, 0, 1));
+  ASSERT_EQ(m.mode, TAO_MODE_FAULT);
+  Update(&m, Event(0, 1, 1, 1));
+  EXPECT_EQ(m.mode, TAO_MODE_HOLD) << "the clearing cycle";
+  for (int k = 0; k < 10; ++k) {
+    Update(&m, Event(0, 1, 0, 1));
+    EXPECT_EQ(m.mode, TAO_MODE_HOLD) << "ENABLE held through the reset: " << k;
+  }
+  Update(&m, Event(0, 0, 0, 1));
+  EXPECT_EQ(m.mode, TAO_MODE_HOLD);
+  Update(&m, Event(0, 1, 0, 1));
+  EXPECT_EQ(m.mode, TAO_MODE_RUN) << "ENABLE given anew";
+  // a reset without ENABLE needs no extra edge
+  tao_mode_fault(&m, TAO_FAULT_KINEMATICS);
+  Update(&m, Event(0, 0, 1, 1));
+  EXPECT_EQ(m.mode, TAO_MODE_HOLD);
+  Update(&m, Event(0, 1, 0, 1));
+  EXPECT_EQ(m.mode, TAO_MODE_RUN);
 }
 
 TEST(ModeMachine, NamesOfModesAndFaults) {

@@ -7,6 +7,9 @@
  *   RUN   --ENABLE cleared, or no valid chunk for chunk_stale_s (CHUNK_STALE)-->  HOLD
  *   any   --a fatal fault (TAO_FAULTS_FATAL)-->                                   FAULT
  *   FAULT --CLEAR_FAULT command on a cycle whose inputs raise no fatal fault-->   HOLD (never straight to RUN)
+ * No other edge exists, and a cycle takes at most one. HOLD -> RUN also needs the command at rest and a chunk to
+ * resume onto. A fault reset never restarts motion: when ENABLE was set on the cycle that cleared the fault,
+ * HOLD -> RUN waits until ENABLE has been cleared and set again (await_enable_edge).
  * HOLD and FAULT decelerate q_cmd at qdd_max to standstill and hold it (decelerate-and-hold); the reference in
  * execution becomes that hold, so RUN restarts with a minimum-jerk transition from where the arm stands.
  * Rejected inputs (NaN/Inf, out of range, wrong sizes, time going backwards) never reach q_cmd: the cycle
@@ -59,6 +62,7 @@ const char *tao_mode_name(int32_t mode);
 typedef struct {
   int32_t mode;            /* tao_mode_t */
   uint32_t faults_latched; /* fatal bits that put the arm in FAULT (kept until cleared) */
+  int32_t await_enable_edge; /* 1 after a fault was cleared with ENABLE set: RUN needs ENABLE cleared first */
 } tao_safety_mode_t;
 
 /* What one cycle brings the mode machine, gathered after the input checks, F/T compensation and the chunk offer. */
@@ -75,10 +79,10 @@ typedef struct {
  * this call left INIT, 0 when the machine stays in INIT (call it only in INIT). */
 int tao_mode_leave_init(tao_safety_mode_t *m, int valid_sample);
 
-/* The transitions between HOLD, RUN and FAULT of one cycle, in this order: a fatal fault -> FAULT (latched);
- * FAULT with CLEAR_FAULT and no fatal fault -> HOLD; RUN without ENABLE or a fresh chunk -> HOLD (CHUNK_STALE when
- * the chunk is stale); HOLD with ENABLE, a fresh chunk, the command at rest and a chunk to resume onto -> RUN.
- * Returns the fault bits the machine raises itself (CHUNK_STALE). */
+/* The transition between HOLD, RUN and FAULT of one cycle (at most one): a fatal fault -> FAULT (latched); else
+ * FAULT with CLEAR_FAULT -> HOLD; RUN without ENABLE or a fresh chunk -> HOLD (CHUNK_STALE when the chunk is
+ * stale); HOLD with ENABLE (given anew after a fault reset), a fresh chunk, the command at rest and a chunk to
+ * resume onto -> RUN. Returns the fault bits the machine raises itself (CHUNK_STALE). */
 uint32_t tao_mode_update(tao_safety_mode_t *m, const tao_mode_event_t *ev);
 
 /* A fatal fault found later in the cycle (the law's kinematics): latch it and go to FAULT. */
