@@ -102,6 +102,7 @@ class Reader {
 const char *const kArmNames[TAO_ARM_COUNT] = {"right", "left"};
 const char *const kToolNames[TAO_TOOL_COUNT] = {"none", "gripper", "peeler", "eraser", "knife"};
 const char *const kFrameNames[TAO_FRAME_COUNT] = {"flange", "sensor", "tool"};
+const char *const kRecoveryNames[TAO_GATE_RECOVERY_COUNT] = {"paper", "c2"};
 const std::set<std::string> kStages = {"ftcomp", "admittance", "gate", "refproc", "safety", "dls"};
 
 void copy_err(char *err, size_t len, const std::string &s) {
@@ -186,6 +187,11 @@ bool read_arm(const toml::table *arm_tbl, const toml::table *common, tao_arm_t a
   r.num("gate", "eta", &p->gate.eta, "[-]");
   r.num("gate", "hysteresis", &p->gate.hysteresis, "[-]");
   r.num("gate", "blend_time", &p->gate.blend_time, "[s]");
+  // Optional, the one optional key: absent = "paper", the only recovery before the key existed, so an older config
+  // (and the config text inside an older record log, which tao_replay parses) keeps the behaviour it ran with.
+  int recovery = TAO_GATE_RECOVERY_PAPER;
+  if (r.find("gate", "recovery")) r.choice("gate", "recovery", kRecoveryNames, TAO_GATE_RECOVERY_COUNT, &recovery);
+  p->gate.recovery = recovery;
 
   r.num("refproc", "ref_rate_hz", &p->refproc.ref_rate_hz, "[Hz]");
   int64_t deg = 0;

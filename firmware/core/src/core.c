@@ -73,6 +73,7 @@ int tao_core_params_check(const tao_core_params_t *p, char *msg, size_t msg_len)
   check(&c, "gate.eta", -1, p->gate.eta, 0.0, 1.0, 1, 0);
   check(&c, "gate.hysteresis", -1, p->gate.hysteresis, 0.0, p->gate.eta, 0, 1);
   check(&c, "gate.blend_time", -1, p->gate.blend_time, dt, 60.0, 0, 0);
+  check(&c, "gate.recovery", -1, (double)p->gate.recovery, 0, TAO_GATE_RECOVERY_COUNT - 1, 0, 0);
   /* refproc */
   check(&c, "refproc.ref_rate_hz", -1, p->refproc.ref_rate_hz, 0.05 / dt, 1.0 / dt, 0, 0);
   check(&c, "refproc.poly_degree", -1, (double)p->refproc.poly_degree, 1, TAO_REFPROC_MAX_DEGREE, 0, 0);
@@ -116,6 +117,7 @@ int tao_core_init(tao_core_t *core, const tao_core_params_t *p, char *msg, size_
     return -1;
   }
   tao_refproc_set_limits(&core->ref, p->safety.qd_max, p->safety.qdd_max);
+  tao_gate_set_limits(&core->gate, p->safety.qd_max, p->safety.qdd_max);
   core->modes.mode = TAO_MODE_INIT;
   return 0;
 }
@@ -458,6 +460,7 @@ int tao_core_step(tao_core_t *core, const tao_core_input_t *in, tao_core_output_
     core->q_cmd[j] = q_new[j];
   }
   core->T_cmd_valid = 0;
+  if (core->modes.mode == TAO_MODE_RUN) tao_gate_track(&core->gate, core->q_cmd, q_pos); /* the recovery's start */
 
   /* The output */
   count_faults(core, faults);

@@ -1,12 +1,29 @@
-/* tao/gate.h — steps 4 and 6 of the control cycle (ARCHITECTURE.md): contact gate and recovery, Algorithm 1 of
- * the paper, exactly.
+/* tao/gate.h — steps 4 and 6 of the control cycle (ARCHITECTURE.md): contact gate and recovery (Algorithm 1 of
+ * the paper; the recovery goes beyond it by default, see below).
  *
  *   g = [p_c >= eta]                      (optional hysteresis: once open, closes only below eta - h; h = 0 default)
  *   g = 1: force control (admittance -> IK -> q_cmd = q_cmd_prev + dt qd), b_f = false
- *   g = 0: if g_prev = 1: dq = q_cmd_prev - q_pos, s = 0, b_f = true
- *          b_f: q_cmd = q_pos + w(s) dq, s rises towards 1 by dt / blend_time; else q_cmd = q_pos
- *   w(s) = 1 - 10 s^3 + 15 s^4 - 6 s^5  (quintic smoothstep: w(0)=1, w(1)=0, w', w'' = 0 at both ends)
- * Contact again (g = 1) cancels the blend and force control resumes at once.
+ *   g = 0: right after contact (g_prev = 1) a recovery starts (b_f = true); while it runs q_cmd = q_pos + e(t), the
+ *          residual e going to 0; after it, q_cmd = q_pos. Contact again (g = 1) cancels it at once.
+ *
+ * Two recoveries (params.recovery):
+ *   TAO_GATE_RECOVERY_PAPER (0): Algorithm 1 exactly: dq = q_cmd_prev - q_pos, e = w(s) dq, s rising by dt/blend_time,
+ *     w(s) = 1 - 10 s^3 + 15 s^4 - 6 s^5. w(0) = 1 makes the first position command equal to the last contact
+ *     command: when contact ends while the admittance moves, the command's velocity drops to 0 in one cycle (a
+ *     second difference far above anything the quintic asks), and a large dq over blend_time exceeds qd_max /
+ *     qdd_max, so the limiter shapes it without braking logic: it misses the reference and overshoots.
+ *   TAO_GATE_RECOVERY_C2 (1, config/default.toml): a quintic on the residual with full boundary conditions, per
+ *     joint: from the residual's position, velocity and acceleration at the last contact command (e = q_cmd - q_pos
+ *     and its backward differences after the limiter, tao_gate_track) to (0, 0, 0) after T:
+ *       e(tau) = e0 w(tau) + v0 T B(tau) + a0 T^2 C(tau),  tau = t / T,
+ *       B = tau (1 - tau)^3 (1 + 3 tau),  C = tau^2 (1 - tau)^3 / 2   (w, B, C: the quintic's boundary basis),
+ *     with v0 taken half a cycle later than the backward difference (+ a0 dt / 2) so the first recovery command
+ *     continues the command's last second difference. The command is C^2 across the exit and at the end (e, e', e''
+ *     = 0 at tau = 1), and Algorithm 1's recovery is the special case v0 = a0 = 0. T is the larger of blend_time
+ *     and what the limits need for (e0, v0, a0): the residual's peaks |e'| <= 1.875 |e0|/T + |v0| + 0.0678 |a0| T
+ *     and |e''| <= 5.774 |e0|/T^2 + 3.941 |v0|/T + |a0| must fit 90 % of the headroom the reference leaves under
+ *     qd_max / qdd_max at the exit (at least 20 % of the limits), T rounded up to whole cycles: the recovery ends on
+ *     the reference at the cycle it planned, without the limiter (the limiter stays as the safety net).
  */
 #ifndef TAO_GATE_H
 #define TAO_GATE_H
@@ -19,11 +36,31 @@
 extern "C" {
 #endif
 
+/* The recovery after contact (see the top). 0 is the paper's, so zero-initialised params are Algorithm 1. */
+typedef enum { TAO_GATE_RECOVERY_PAPER = 0, TAO_GATE_RECOVERY_C2 = 1, TAO_GATE_RECOVERY_COUNT = 2 } tao_gate_recovery_t;
+
 typedef struct {
   double eta;        /* contact threshold on p_c [-], 0 < eta <= 1 (paper's evaluation uses 0.8) */
   double hysteresis; /* [-], 0 <= h < eta; 0 = no hysteresis (the paper) */
-  double blend_time; /* residual-removal time after contact ends [s], >= dt */
+  double blend_time; /* residual-removal time after contact ends [s], >= dt (C2: the shortest recovery) */
+  int32_t recovery;  /* tao_gate_recovery_t */
 } tao_gate_params_t;
+
+/* The C2 recovery's plan and the residual history it starts from (one set per arm). */
+typedef struct {
+  double qd_max[TAO_KIN_NJ];  /* command limits the plan fits under [rad/s] (tao_gate_set_limits; 0 = none) */
+  double qdd_max[TAO_KIN_NJ]; /* [rad/s^2] */
+  double dt;                  /* [s] */
+  /* States */
+  int32_t n_hist;             /* valid entries of the histories (0..3) */
+  double e_hist[3][TAO_KIN_NJ];   /* residual q_cmd - q_pos of the last three RUN cycles, newest first [rad] */
+  double qpos_hist[3][TAO_KIN_NJ]; /* q_pos of the same cycles [rad] (the reference's headroom) */
+  int32_t k;                  /* cycles since the last contact command */
+  int32_t n;                  /* planned recovery length [cycles] (T = n dt) */
+  double e0[TAO_KIN_NJ];      /* residual at the last contact command [rad] */
+  double vT[TAO_KIN_NJ];      /* v0 T [rad] */
+  double aT2[TAO_KIN_NJ];     /* a0 T^2 [rad] */
+} tao_gate_c2_t;
 
 typedef struct {
   tao_gate_params_t p;
@@ -33,7 +70,8 @@ typedef struct {
   int32_t g_prev;            /* gate of the previous cycle (g^-) */
   int32_t blending;          /* b_f */
   double s;                  /* blend phase [-] */
-  double dq[TAO_KIN_NJ];     /* residual q_cmd_prev - q_pos captured at contact exit [rad] */
+  double dq[TAO_KIN_NJ];     /* residual q_cmd_prev - q_pos captured at contact exit [rad] (paper) */
+  tao_gate_c2_t c2;          /* the C2 recovery (unused by the paper's) */
 } tao_gate_state_t;
 
 int tao_gate_init(tao_gate_state_t *s, const tao_gate_params_t *p, double dt_s);
@@ -56,7 +94,19 @@ void tao_gate_position(tao_gate_state_t *s, const double q_cmd_prev[TAO_KIN_NJ],
 /* End of cycle: g^- = g. */
 void tao_gate_end_cycle(tao_gate_state_t *s);
 
-/* Back to the state after init: no contact now or last cycle, no blend running (s = 1), no residual. The core
+/* The command limits the C2 recovery plans under [rad/s], [rad/s^2] (the safety limits; the core sets them). */
+void tao_gate_set_limits(tao_gate_state_t *s, const double qd_max[TAO_KIN_NJ], const double qdd_max[TAO_KIN_NJ]);
+
+/* After the limiter, every RUN cycle: the final command and the reference of this cycle, the history the C2 recovery
+ * starts from. */
+void tao_gate_track(tao_gate_state_t *s, const double q_cmd[TAO_KIN_NJ], const double q_pos[TAO_KIN_NJ]);
+
+/* The C2 recovery's residual and its derivatives at t [s] after the last contact command (e', e'' per second). */
+void tao_gate_c2_residual(const tao_gate_state_t *s, double t, double e[TAO_KIN_NJ], double ed[TAO_KIN_NJ],
+                          double edd[TAO_KIN_NJ]);
+
+/* Back to the state after init: no contact now or last cycle, no blend running (s = 1), no residual, no history
+ * (the limits stay). The core
  * calls it while it does not run the law (HOLD, FAULT): RUN starts afresh in position control. */
 void tao_gate_reset(tao_gate_state_t *s);
 
