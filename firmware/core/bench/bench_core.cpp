@@ -1,7 +1,13 @@
 // make bench: per-cycle time of tao_core_step in contact mode (admittance + DLS IK every cycle) for one arm and
-// for two arms stepped back to back, >= 1e5 cycles each; p50/p99/p99.9/max and the allocation count.
+// for two arms stepped back to back, >= 1e5 cycles each; p50/p99/p99.9/max and the allocation count. Then the
+// work of each cycle alone, by the kind of cycle (what the long cycles do): a scripted episode through every kind
+// (hold, free motion, chunk arrival, contact entry, contact, contact exit with the recovery's plan, recovery), each
+// cycle stepped kRepeat times from a copy of the same state and timed by the fastest try, so what is left is
+// the cycle's own work, not what the machine did to it (preemption, cache refills after it, interrupts).
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <ctime>
 #include <vector>
 
@@ -90,11 +96,83 @@ void Run(int arms) {
   Report(what, cpu_ns, allocs, contact, arms);
 }
 
+// ---------- the work of each cycle alone, by kind ----------
+
+enum Kind { kHold, kFree, kChunk, kEntry, kContact, kExit, kRecovery, kKinds };
+const char *const kKindNames[kKinds] = {"hold", "free motion", "chunk arrival", "contact entry", "contact",
+                                        "contact exit (plan)", "recovery"};
+
+void WorkByKind() {
+  constexpr int kRepeat = 5, kEpisode = 30000;
+  const tao_config_t cfg = DefaultConfig();
+  static tao_core_t core, trial;  // static: a plain value, copied per try
+  char msg[256];
+  if (tao_core_init(&core, &cfg.arm[0], msg, sizeof(msg)) != 0) {
+    std::printf("init: %s\n", msg);
+    return;
+  }
+  PlaneWorld world(cfg.arm[0]);
+  tao_pose_t T0;
+  tao_kin_fk(&world.chain, kHome, cfg.arm[0].ctrl_frame, &T0);
+  world.plane_z = T0.p[2] - 0.004;
+  const double wd[6] = {0, 0, 6.0, 0, 0, 0};
+  std::vector<double> all, by[kKinds];
+  int prev_gate = 0;
+  for (int k = 0; k < kEpisode; ++k) {
+    // 3 s periods: 0.4 s hold, then RUN: 1.1 s free motion, 1 s contact (p_c = 1) sliding on the plane, exit
+    const int ph = k % 3000;
+    const uint32_t cmds = ph < 400 ? 0u : static_cast<uint32_t>(TAO_CMD_ENABLE);
+    const bool send = k % 200 == 0;
+    tao_core_chunk_t chunk = HoldChunk(k / 200 + 1, world.t_us, kHome, wd, ph >= 1500 && ph < 2500 ? 1.0 : 0.0);
+    for (int f = 0; f < chunk.num_frames; ++f) {
+      const double t = static_cast<double>(world.t_us + static_cast<int64_t>(f) * chunk.frame_period_us) * 1e-6;
+      for (int j = 0; j < kNJ; ++j) chunk.q_target[f][j] = kHome[j] + 0.15 * std::sin(t + j);
+    }
+    tao_core_input_t in;
+    world.Input(&in, send ? &chunk : nullptr, cmds);
+    tao_core_output_t out;
+    double best = 1e300;
+    for (int r = 0; r < kRepeat; ++r) {
+      std::memcpy(&trial, &core, sizeof(core));
+      const double c0 = NowNs(CLOCK_THREAD_CPUTIME_ID);
+      tao_core_step(&trial, &in, &out);
+      best = std::min(best, NowNs(CLOCK_THREAD_CPUTIME_ID) - c0);
+    }
+    tao_core_step(&core, &in, &out);
+    world.Apply(out);
+    Kind kind = out.mode != TAO_MODE_RUN ? kHold
+                : send                   ? kChunk
+                : out.gate && !prev_gate ? kEntry
+                : out.gate               ? kContact
+                : prev_gate              ? kExit
+                : out.blending           ? kRecovery
+                                         : kFree;
+    prev_gate = out.mode == TAO_MODE_RUN ? out.gate : 0;
+    if (k < 1000) continue;
+    all.push_back(best);
+    by[kind].push_back(best);
+  }
+  std::vector<double> ns = all;
+  std::sort(ns.begin(), ns.end());
+  auto pct = [&](double q) { return ns[static_cast<size_t>(q * static_cast<double>(ns.size() - 1))] / 1000.0; };
+  std::printf("work per cycle alone (fastest of %d tries, thread CPU), 1 arm, %zu cycles of every kind:  p50=%.2f us  "
+              "p99=%.2f us  p99.9=%.2f us  max=%.2f us\n",
+              kRepeat, ns.size(), pct(0.5), pct(0.99), pct(0.999), ns.back() / 1000.0);
+  for (int i = 0; i < kKinds; ++i) {
+    std::vector<double> &v = by[i];
+    if (v.empty()) continue;
+    std::sort(v.begin(), v.end());
+    std::printf("  %-22s cycles=%-6zu p50=%6.2f us  max=%6.2f us\n", kKindNames[i], v.size(),
+                v[v.size() / 2] / 1000.0, v.back() / 1000.0);
+  }
+}
+
 }  // namespace
 
 int main() {
   std::printf("bench_core: target p99.9 <= 20 us per arm (allocation count must be 0)\n");
   Run(1);
   Run(2);
+  WorkByKind();
   return 0;
 }

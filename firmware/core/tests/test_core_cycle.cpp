@@ -475,3 +475,159 @@ TEST(CoreCycle, SameInputsGiveTheSameOutputHashAndArmsDoNotInterfere) {
 }
 
 }  // namespace
+
+// ---------- contact exit and the recovery (tao/gate.h), the whole cycle ----------
+
+// A chunk on a moving reference: q_target = q_c + a sin(omega t) per joint (t: core time of the frame) [rad].
+tao_core_chunk_t MovingChunk(int64_t seq, int64_t t_obs_us, const double a[kNJ], double omega, const double wd[6],
+                             double p_c) {
+  tao_core_chunk_t c = HoldChunk(seq, t_obs_us, kHome, wd, p_c);
+  for (int k = 0; k < c.num_frames; ++k) {
+    const double t = static_cast<double>(t_obs_us + static_cast<int64_t>(k) * c.frame_period_us) * 1e-6;
+    for (int j = 0; j < kNJ; ++j) c.q_target[k][j] = kHome[j] + a[j] * std::sin(omega * t);
+  }
+  return c;
+}
+
+struct ExitFigures {
+  double ratio[4] = {0, 0, 0, 0};  // max over joints of |m-th difference of e across the exit| / allowance
+  int limited = 0;                  // recovery cycles the limiter shaped
+  int planned = 0;                  // planned recovery [cycles]
+  bool on_reference = false;        // q_cmd = q_pos from the planned last cycle on, and the recovery ends there
+};
+
+// Contact (p_c = 1) for 1.4 s on a moving reference, then p_c = 0: the residual e = q_cmd - q_pos across the exit.
+// The allowance of the m-th difference is the recovery's own peak derivative times dt^m (the plan for C2, the
+// quintic w(s) dq for the paper), or what e did in the 50 cycles before the exit if that is larger.
+ExitFigures ContactExit(int32_t recovery, bool plane, double speed) {
+  tao_core_params_t p = DefaultParams(TAO_ARM_RIGHT);
+  p.gate.recovery = recovery;
+  Harness h(p);
+  h.Boot();
+  tao_pose_t T0;
+  tao_kin_fk(&h.world.chain, kHome, h.p.ctrl_frame, &T0);
+  if (plane) {  // a softer surface (2000 N/m), so the reference's motion normal to it stays far below force_max
+    h.world.plane_z = T0.p[2] - 0.004;
+    h.world.k_env = 2000.0;
+  }
+  const double wd[6] = {0, 0, plane ? 3.0 : 0.0, 0, 0, 0};
+  const double a[kNJ] = {speed, -0.5 * speed, 0.3 * speed, 0.15 * speed, -speed, 0.3 * speed, speed};  // omega 1
+  size_t exit = 0;
+  tao_gate_state_t at_exit{};
+  for (int k = 0; k < 4000; ++k) {
+    const double pc = k < 1400 ? 1.0 : 0.0;
+    tao_core_chunk_t c = MovingChunk(k / 200 + 1, h.world.t_us, a, 1.0, wd, pc);
+    h.Step(k % 200 == 0 ? &c : nullptr, TAO_CMD_ENABLE);
+    EXPECT_EQ(h.out.mode, TAO_MODE_RUN) << k << " faults " << h.out.faults;
+    if (h.out.mode != TAO_MODE_RUN) return ExitFigures{};
+    if (!exit && k > 0 && h.log[h.log.size() - 2].gate == 1 && h.out.gate == 0) {
+      exit = h.log.size() - 1;
+      at_exit = h.core.gate;
+    }
+  }
+  ExitFigures f;
+  if (!exit) return f;
+  const double dt = h.p.dt;
+  f.planned = recovery == TAO_GATE_RECOVERY_C2 ? at_exit.c2.n : static_cast<int>(std::lround(h.p.gate.blend_time / dt));
+  for (int j = 0; j < kNJ; ++j) {
+    std::vector<double> e;
+    for (const tao_core_output_t &o : h.log) e.push_back(o.q_cmd[j] - o.tel.q_pos[j]);
+    double peak[4] = {0, 0, 0, 0};
+    if (recovery == TAO_GATE_RECOVERY_C2) {
+      const double T = at_exit.c2.n * dt, h_s = T / 4000.0;
+      double prev = 0.0;
+      for (int i = 0; i <= 4000; ++i) {
+        double ev[kNJ], ed[kNJ], edd[kNJ];
+        tao_gate_c2_residual(&at_exit, h_s * i, ev, ed, edd);
+        peak[1] = std::max(peak[1], std::fabs(ed[j]) * dt);
+        peak[2] = std::max(peak[2], std::fabs(edd[j]) * dt * dt);
+        if (i > 0) peak[3] = std::max(peak[3], std::fabs(edd[j] - prev) / h_s * dt * dt * dt);
+        prev = edd[j];
+      }
+    } else {
+      const double dq = std::fabs(at_exit.dq[j]), T = h.p.gate.blend_time;
+      peak[1] = 1.875 * dq / T * dt;
+      peak[2] = 5.7735 * dq / (T * T) * dt * dt;
+      peak[3] = 60.0 * dq / (T * T * T) * dt * dt * dt;
+    }
+    for (int m = 1; m <= 3; ++m) {
+      auto diff = [&](size_t k) {
+        double d = 0.0, binom = 1.0;
+        for (int i = 0; i <= m; ++i) {
+          d += (i % 2 ? -1.0 : 1.0) * binom * e[k - static_cast<size_t>(i)];
+          binom = binom * (m - i) / (i + 1);
+        }
+        return d;
+      };
+      double before = 0.0, across = 0.0;
+      for (size_t k = exit - 50; k < exit; ++k) before = std::max(before, std::fabs(diff(k)));
+      for (size_t k = exit; k < exit + 3; ++k) across = std::max(across, std::fabs(diff(k)));
+      f.ratio[m] = std::max(f.ratio[m], across / std::max(peak[m], before));
+    }
+  }
+  const size_t end = exit + static_cast<size_t>(f.planned) - 1;
+  for (size_t k = exit; k <= end && k < h.log.size(); ++k) f.limited += h.log[k].limits != 0;
+  f.on_reference = end < h.log.size();
+  // the limiter adds the step to q_cmd_prev: q_prev + (q_pos - q_prev) is q_pos to rounding (exact unless q changes
+  // sign on that step), so "on the reference" is to 1e-15 rad (a few ulp of |q| < 3.1)
+  for (size_t k = end; k < h.log.size(); ++k)
+    for (int j = 0; j < kNJ; ++j)
+      f.on_reference = f.on_reference && std::fabs(h.log[k].q_cmd[j] - h.log[k].tel.q_pos[j]) <= 1e-15;
+  f.on_reference = f.on_reference && !h.log[end].blending && (f.planned < 2 || h.log[end - 1].blending);
+  ExpectCommandWithinLimits(h.p, h.log, 0);
+  return f;
+}
+
+// Contact ends during sliding contact (the tool pressed on the plane while the reference moves) and during fast
+// free motion (the gate open without contact, the reference at up to 0.8 rad/s): with the C2 recovery the first,
+// second and third differences of the residual across the exit stay within the recovery's own bounds (2 % for the
+// sampled peaks), the limiter never shapes it and the command is on the reference at the planned cycle. Algorithm
+// 1's recovery jumps in the second difference by far more (the issue measured 22-51x).
+TEST(CoreRecovery, ExitDuringSlidingContactAndFastFreeMotionIsC2) {
+  struct Case {
+    const char *name;
+    bool plane;
+    double speed;
+  };
+  for (const Case &c : {Case{"sliding contact", true, 0.05}, Case{"fast free motion", false, 0.8}}) {
+    SCOPED_TRACE(c.name);
+    const ExitFigures c2 = ContactExit(TAO_GATE_RECOVERY_C2, c.plane, c.speed);
+    const ExitFigures paper = ContactExit(TAO_GATE_RECOVERY_PAPER, c.plane, c.speed);
+    ASSERT_GT(c2.planned, 0) << "no exit";
+    for (int m = 1; m <= 3; ++m) EXPECT_LE(c2.ratio[m], 1.02) << "difference " << m;
+    EXPECT_EQ(c2.limited, 0);
+    EXPECT_TRUE(c2.on_reference);
+    EXPECT_GT(paper.ratio[2], 5.0);
+    RecordProperty(std::string(c.plane ? "sliding" : "free") + "_ratio_d2_c2", std::to_string(c2.ratio[2]));
+    RecordProperty(std::string(c.plane ? "sliding" : "free") + "_ratio_d2_paper", std::to_string(paper.ratio[2]));
+    RecordProperty(std::string(c.plane ? "sliding" : "free") + "_limited_paper", std::to_string(paper.limited));
+  }
+}
+
+// FAULT -> HOLD with ENABLE held and chunks arriving (the issue's 10 of 10 tries went straight to RUN): the clearing
+// cycle and every one after it stay in HOLD with the gate closed until ENABLE is released and given again.
+TEST(CoreRecovery, ClearingAFaultWithEnableHeldEndsInHold) {
+  Harness h(DefaultParams(TAO_ARM_RIGHT));
+  h.Boot();
+  const double wd[6] = {0, 0, 0, 0, 0, 0};
+  auto step = [&](int k, uint32_t cmds, const std::function<void(tao_core_input_t *)> &corrupt = nullptr) {
+    tao_core_chunk_t c = HoldChunk(k + 1, h.world.t_us, kHome, wd, 1.0);  // a fresh chunk every cycle, p_c = 1
+    return h.Step(&c, cmds, corrupt).mode;
+  };
+  int k = 0;
+  for (; k < 300; ++k) step(k, TAO_CMD_ENABLE);
+  ASSERT_EQ(h.out.mode, TAO_MODE_RUN);
+  step(k++, TAO_CMD_ENABLE, [](tao_core_input_t *in) { in->joints.q[1] = NAN; });
+  ASSERT_EQ(h.out.mode, TAO_MODE_FAULT);
+  for (int i = 0; i < 50; ++i) step(k++, TAO_CMD_ENABLE);
+  ASSERT_EQ(h.out.mode, TAO_MODE_FAULT);
+  EXPECT_EQ(step(k++, TAO_CMD_ENABLE | TAO_CMD_CLEAR_FAULT), TAO_MODE_HOLD);
+  EXPECT_EQ(h.out.gate, 0);
+  for (int i = 0; i < 200; ++i) {
+    ASSERT_EQ(step(k++, TAO_CMD_ENABLE), TAO_MODE_HOLD) << i;
+    ASSERT_EQ(h.out.gate, 0);
+  }
+  EXPECT_EQ(step(k++, 0), TAO_MODE_HOLD);
+  EXPECT_EQ(step(k++, TAO_CMD_ENABLE), TAO_MODE_RUN) << "ENABLE given anew";
+  ExpectCommandWithinLimits(h.p, h.log, 0);
+}
