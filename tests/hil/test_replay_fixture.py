@@ -67,6 +67,39 @@ def test_a_changed_recorded_output_is_reported(log, tmp_path, field_offset, fiel
     assert f"DIVERGENCE at cycle 400 arm RIGHT: field {field}:" in text, text
 
 
+def with_config(log, out, edit):
+    """The log with its recorded config text edited by `edit` (str -> str)."""
+    src, dst = lcm.EventLog(log, "r"), lcm.EventLog(out, "w", overwrite=True)
+    for e in src:
+        data = e.data
+        if e.channel == "TAO_REC_META":
+            m = rec_meta_t.decode(data)
+            m.config_text = edit(m.config_text)
+            data = m.encode()
+        dst.write_event(e.timestamp, e.channel, data)
+    dst.close()
+    return out
+
+
+@pytest.mark.parametrize("recovery", ["paper", "c2"])
+def test_the_fixture_ran_the_paper_recovery_and_diverges_under_c2_at_the_contact_exit(log, tmp_path, recovery):
+    """The fixture's config predates gate.recovery: absent means "paper" (what it ran). Said explicitly it still
+    replays bit for bit; under "c2" (today's default) the first divergence is the first cycle after the exit."""
+    path = with_config(log, str(tmp_path / f"{recovery}.lcmlog"),
+                       lambda t: t.replace("[common.gate]\n", f'[common.gate]\nrecovery = "{recovery}"\n', 1))
+    rc, text = replay.replay(path)
+    if recovery == "paper":
+        assert rc == 0 and "bit-exact: 750 outputs" in text, text
+    else:
+        exit_cycle = None
+        for e in lcm.EventLog(log, "r"):
+            if e.channel == "TAO_REC_OUTPUT":
+                m = rec_output_t.decode(e.data)
+                if m.gate == 0 and exit_cycle is None and m.cycle > 248:
+                    exit_cycle = m.cycle
+        assert rc == 3 and f"DIVERGENCE at cycle {exit_cycle} arm RIGHT" in text, (exit_cycle, text)
+
+
 def test_a_record_of_an_unknown_output_layout_is_refused(log, tmp_path):
     """Only the layouts the binary knows are compared by prefix (the one before tel.T_tool, and today's)."""
     src, dst = lcm.EventLog(log, "r"), lcm.EventLog(str(tmp_path / "other.lcmlog"), "w", overwrite=True)
