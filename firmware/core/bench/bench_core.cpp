@@ -99,8 +99,9 @@ void Run(int arms) {
 // ---------- the work of each cycle alone, by kind ----------
 
 enum Kind { kHold, kFree, kChunk, kEntry, kContact, kExit, kRecovery, kKinds };
-const char *const kKindNames[kKinds] = {"hold", "free motion", "chunk arrival", "contact entry", "contact",
-                                        "contact exit (plan)", "recovery"};
+// p_c changes with a chunk: entry and exit cycles carry a chunk's work too
+const char *const kKindNames[kKinds] = {"hold",    "free motion",           "chunk arrival", "contact entry + chunk",
+                                        "contact", "contact exit (plan) + chunk", "recovery"};
 
 void WorkByKind() {
   constexpr int kRepeat = 5, kEpisode = 30000;
@@ -115,8 +116,22 @@ void WorkByKind() {
   tao_pose_t T0;
   tao_kin_fk(&world.chain, kHome, cfg.arm[0].ctrl_frame, &T0);
   world.plane_z = T0.p[2] - 0.004;
+  world.k_env = 2000.0;
   const double wd[6] = {0, 0, 6.0, 0, 0, 0};
   std::vector<double> all, by[kKinds];
+  // stages alone, on copies of the state of the cycles that run them (fastest of kRepeat): the chunk's fit and
+  // transition (refproc offer), the contact branch's kinematics (J at q_pos, FK, DLS at q_cmd), the recovery's plan
+  double offer_max = 0.0, kin_max = 0.0, plan_max = 0.0;
+  auto best_of = [&](auto &&fn) {
+    double best = 1e300;
+    for (int r = 0; r < kRepeat; ++r) {
+      std::memcpy(&trial, &core, sizeof(core));
+      const double c0 = NowNs(CLOCK_THREAD_CPUTIME_ID);
+      fn();
+      best = std::min(best, NowNs(CLOCK_THREAD_CPUTIME_ID) - c0);
+    }
+    return best;
+  };
   int prev_gate = 0;
   for (int k = 0; k < kEpisode; ++k) {
     // 3 s periods: 0.4 s hold, then RUN: 1.1 s free motion, 1 s contact (p_c = 1) sliding on the plane, exit
@@ -126,7 +141,7 @@ void WorkByKind() {
     tao_core_chunk_t chunk = HoldChunk(k / 200 + 1, world.t_us, kHome, wd, ph >= 1500 && ph < 2500 ? 1.0 : 0.0);
     for (int f = 0; f < chunk.num_frames; ++f) {
       const double t = static_cast<double>(world.t_us + static_cast<int64_t>(f) * chunk.frame_period_us) * 1e-6;
-      for (int j = 0; j < kNJ; ++j) chunk.q_target[f][j] = kHome[j] + 0.15 * std::sin(t + j);
+      for (int j = 0; j < kNJ; ++j) chunk.q_target[f][j] = kHome[j] + 0.03 * std::sin(t + j);
     }
     tao_core_input_t in;
     world.Input(&in, send ? &chunk : nullptr, cmds);
@@ -138,13 +153,33 @@ void WorkByKind() {
       tao_core_step(&trial, &in, &out);
       best = std::min(best, NowNs(CLOCK_THREAD_CPUTIME_ID) - c0);
     }
+    if (k >= 1000 && send) {
+      double lo[kNJ], hi[kNJ];
+      for (int j = 0; j < kNJ; ++j) {
+        lo[j] = core.chain.joint[j].lower;
+        hi[j] = core.chain.joint[j].upper;
+      }
+      offer_max = std::max(offer_max, best_of([&] { tao_refproc_offer(&trial.ref, &chunk, in.t_us, lo, hi); }));
+    }
+    if (k >= 1000 && prev_gate) {  // the contact branch's kinematics, and the plan if this cycle exits
+      double J[6 * kNJ], tw[6] = {0.01, 0, -0.01, 0, 0, 0}, qd[kNJ];
+      tao_pose_t T;
+      tao_kin_dls_info_t info;
+      kin_max = std::max(kin_max, best_of([&] {
+        tao_kin_jacobian(&trial.chain, trial.q_cmd, trial.p.ctrl_frame, J, &T);
+        tao_kin_fk(&trial.chain, trial.q_cmd, trial.p.ctrl_frame, &T);
+        tao_kin_dls_velocity(&trial.chain, trial.q_cmd, trial.p.ctrl_frame, tw, &trial.p.dls, qd, &info);
+      }));
+      double q_des[kNJ];
+      plan_max = std::max(plan_max, best_of([&] { tao_gate_position(&trial.gate, trial.q_cmd, trial.q_cmd, q_des); }));
+    }
     tao_core_step(&core, &in, &out);
     world.Apply(out);
     Kind kind = out.mode != TAO_MODE_RUN ? kHold
-                : send                   ? kChunk
                 : out.gate && !prev_gate ? kEntry
+                : !out.gate && prev_gate ? kExit
+                : send                   ? kChunk
                 : out.gate               ? kContact
-                : prev_gate              ? kExit
                 : out.blending           ? kRecovery
                                          : kFree;
     prev_gate = out.mode == TAO_MODE_RUN ? out.gate : 0;
@@ -152,6 +187,10 @@ void WorkByKind() {
     all.push_back(best);
     by[kind].push_back(best);
   }
+  uint32_t fatal = 0;
+  for (int b = 0; b < TAO_FAULT_COUNT; ++b)
+    if (core.fault_count[b] && ((1u << b) & TAO_FAULTS_FATAL)) fatal |= 1u << b;
+  if (fatal) std::printf("work by kind: the episode faulted (0x%x): figures below are not of every kind\n", fatal);
   std::vector<double> ns = all;
   std::sort(ns.begin(), ns.end());
   auto pct = [&](double q) { return ns[static_cast<size_t>(q * static_cast<double>(ns.size() - 1))] / 1000.0; };
@@ -162,9 +201,12 @@ void WorkByKind() {
     std::vector<double> &v = by[i];
     if (v.empty()) continue;
     std::sort(v.begin(), v.end());
-    std::printf("  %-22s cycles=%-6zu p50=%6.2f us  max=%6.2f us\n", kKindNames[i], v.size(),
+    std::printf("  %-28s cycles=%-6zu p50=%6.2f us  max=%6.2f us\n", kKindNames[i], v.size(),
                 v[v.size() / 2] / 1000.0, v.back() / 1000.0);
   }
+  std::printf("  stages alone, max: refproc offer (fit + transition) %.2f us, contact kinematics (J, FK, DLS) %.2f us, "
+              "gate position branch incl. the C2 plan %.2f us\n",
+              offer_max / 1000.0, kin_max / 1000.0, plan_max / 1000.0);
 }
 
 }  // namespace
