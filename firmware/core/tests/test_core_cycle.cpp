@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "core_test_util.h"
+#include "recovery_metrics.h"
 
 namespace {
 
@@ -496,9 +497,8 @@ struct ExitFigures {
   bool on_reference = false;        // q_cmd = q_pos from the planned last cycle on, and the recovery ends there
 };
 
-// Contact (p_c = 1) for 1.4 s on a moving reference, then p_c = 0: the residual e = q_cmd - q_pos across the exit.
-// The allowance of the m-th difference is the recovery's own peak derivative times dt^m (the plan for C2, the
-// quintic w(s) dq for the paper), or what e did in the 50 cycles before the exit if that is larger.
+// Contact (p_c = 1) for 1.4 s on a moving reference, then p_c = 0: the residual e = q_cmd - q_pos across the exit
+// against the recovery's own bounds (RaiseExitRatios).
 ExitFigures ContactExit(int32_t recovery, bool plane, double speed) {
   tao_core_params_t p = DefaultParams(TAO_ARM_RIGHT);
   p.gate.recovery = recovery;
@@ -532,38 +532,7 @@ ExitFigures ContactExit(int32_t recovery, bool plane, double speed) {
   for (int j = 0; j < kNJ; ++j) {
     std::vector<double> e;
     for (const tao_core_output_t &o : h.log) e.push_back(o.q_cmd[j] - o.tel.q_pos[j]);
-    double peak[4] = {0, 0, 0, 0};
-    if (recovery == TAO_GATE_RECOVERY_C2) {
-      const double T = at_exit.c2.n * dt, h_s = T / 4000.0;
-      double prev = 0.0;
-      for (int i = 0; i <= 4000; ++i) {
-        double ev[kNJ], ed[kNJ], edd[kNJ];
-        tao_gate_c2_residual(&at_exit, h_s * i, ev, ed, edd);
-        peak[1] = std::max(peak[1], std::fabs(ed[j]) * dt);
-        peak[2] = std::max(peak[2], std::fabs(edd[j]) * dt * dt);
-        if (i > 0) peak[3] = std::max(peak[3], std::fabs(edd[j] - prev) / h_s * dt * dt * dt);
-        prev = edd[j];
-      }
-    } else {
-      const double dq = std::fabs(at_exit.dq[j]), T = h.p.gate.blend_time;
-      peak[1] = 1.875 * dq / T * dt;
-      peak[2] = 5.7735 * dq / (T * T) * dt * dt;
-      peak[3] = 60.0 * dq / (T * T * T) * dt * dt * dt;
-    }
-    for (int m = 1; m <= 3; ++m) {
-      auto diff = [&](size_t k) {
-        double d = 0.0, binom = 1.0;
-        for (int i = 0; i <= m; ++i) {
-          d += (i % 2 ? -1.0 : 1.0) * binom * e[k - static_cast<size_t>(i)];
-          binom = binom * (m - i) / (i + 1);
-        }
-        return d;
-      };
-      double before = 0.0, across = 0.0;
-      for (size_t k = exit - 50; k < exit; ++k) before = std::max(before, std::fabs(diff(k)));
-      for (size_t k = exit; k < exit + 3; ++k) across = std::max(across, std::fabs(diff(k)));
-      f.ratio[m] = std::max(f.ratio[m], across / std::max(peak[m], before));
-    }
+    RaiseExitRatios(e, exit, at_exit, j, dt, f.ratio);
   }
   const size_t end = exit + static_cast<size_t>(f.planned) - 1;
   for (size_t k = exit; k <= end && k < h.log.size(); ++k) f.limited += h.log[k].limits != 0;

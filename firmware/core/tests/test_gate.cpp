@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "tao/gate.h"
+#include "recovery_metrics.h"
 #include "tao/safety.h"
 
 namespace {
@@ -155,8 +156,8 @@ TEST(Gate, ResetReturnsToTheStateAfterInit) {
 TEST(Gate, InvalidParametersAreRejected) {
   tao_gate_state_t st;
   const tao_gate_params_t bad_eta = {1.5, 0.0, 0.1, TAO_GATE_RECOVERY_PAPER},
-                          bad_h = {0.5, 0.5, 0.1, TAO_GATE_RECOVERY_PAPER}, bad_t = {0.5, 0.0, 0.0, TAO_GATE_RECOVERY_PAPER},
-                          bad_rec = {0.5, 0.0, 0.1, 2};
+                          bad_h = {0.5, 0.5, 0.1, TAO_GATE_RECOVERY_PAPER},
+                          bad_t = {0.5, 0.0, 0.0, TAO_GATE_RECOVERY_PAPER}, bad_rec = {0.5, 0.0, 0.1, 2};
   EXPECT_EQ(tao_gate_init(&st, &bad_eta, kDt), -1);
   EXPECT_EQ(tao_gate_init(&st, &bad_h, kDt), -1);
   EXPECT_EQ(tao_gate_init(&st, &bad_t, kDt), -1);
@@ -347,41 +348,9 @@ TEST(GateC2, ExitWhileMovingIsC2AcrossTheSwitchAndEndsOnTheMovingReference) {
     double worst[4] = {0, 0, 0, 0};
     for (int j = 0; j < kNJ; ++j) {
       std::vector<double> e;
-      for (size_t k = 0; k < r.q_cmd.size(); ++k) e.push_back(r.q_cmd[k][static_cast<size_t>(j)] - r.q_pos[k][static_cast<size_t>(j)]);
-      // the allowance of difference m: the planned residual's peak derivative times dt^m (C2), or the quintic
-      // w(s) dq's (paper), or what the residual did in the 50 cycles before the exit, whichever is larger
-      double peak[4] = {0, 0, 0, 0};
-      if (mode == TAO_GATE_RECOVERY_C2) {
-        const double T = r.n_planned * kDt;
-        double prev_dd = 0.0;
-        for (int i = 0; i <= 4000; ++i) {
-          double ev[kNJ], ed[kNJ], edd[kNJ];
-          tao_gate_c2_residual(&r.at_exit, T * i / 4000.0, ev, ed, edd);
-          peak[1] = std::max(peak[1], std::fabs(ed[j]) * kDt);
-          peak[2] = std::max(peak[2], std::fabs(edd[j]) * kDt * kDt);
-          if (i > 0) peak[3] = std::max(peak[3], std::fabs(edd[j] - prev_dd) / (T / 4000.0) * kDt * kDt * kDt);
-          prev_dd = edd[j];
-        }
-      } else {
-        const double dq = std::fabs(r.at_exit.dq[j]), T = 0.5;
-        peak[1] = 1.875 * dq / T * kDt;
-        peak[2] = 5.7735 * dq / (T * T) * kDt * kDt;
-        peak[3] = 60.0 * dq / (T * T * T) * kDt * kDt * kDt;
-      }
-      for (int m = 1; m <= 3; ++m) {
-        auto diff = [&](size_t k) {  // m-th backward difference of e at k
-          double d = 0.0, binom = 1.0;
-          for (int i = 0; i <= m; ++i) {
-            d += (i % 2 ? -1.0 : 1.0) * binom * e[k - static_cast<size_t>(i)];
-            binom = binom * (m - i) / (i + 1);
-          }
-          return d;
-        };
-        double before = 0.0, across = 0.0;
-        for (size_t k = r.exit - 50; k < r.exit; ++k) before = std::max(before, std::fabs(diff(k)));
-        for (size_t k = r.exit; k < r.exit + 3; ++k) across = std::max(across, std::fabs(diff(k)));
-        worst[m] = std::max(worst[m], across / std::max(peak[m], before));
-      }
+      for (size_t k = 0; k < r.q_cmd.size(); ++k)
+        e.push_back(r.q_cmd[k][static_cast<size_t>(j)] - r.q_pos[k][static_cast<size_t>(j)]);
+      taotest::RaiseExitRatios(e, r.exit, r.at_exit, j, kDt, worst);
     }
     RecordProperty(mode == TAO_GATE_RECOVERY_C2 ? "c2_ratio_d2" : "paper_ratio_d2", std::to_string(worst[2]));
     if (mode == TAO_GATE_RECOVERY_C2) {

@@ -147,8 +147,9 @@ TEST(ModeMachine, EveryEdgeAgainstTheTableOfAllowedTransitions) {
   struct Edge {
     int from, to;
   };
-  const Edge allowed[] = {{TAO_MODE_HOLD, TAO_MODE_RUN},  {TAO_MODE_RUN, TAO_MODE_HOLD},  {TAO_MODE_HOLD, TAO_MODE_FAULT},
-                          {TAO_MODE_RUN, TAO_MODE_FAULT}, {TAO_MODE_FAULT, TAO_MODE_FAULT}, {TAO_MODE_FAULT, TAO_MODE_HOLD}};
+  // the table of tao/safety.h (INIT -> HOLD is tao_mode_leave_init's, tested above); staying is always allowed
+  const Edge allowed[] = {{TAO_MODE_HOLD, TAO_MODE_RUN},   {TAO_MODE_RUN, TAO_MODE_HOLD}, {TAO_MODE_HOLD, TAO_MODE_FAULT},
+                          {TAO_MODE_RUN, TAO_MODE_FAULT},  {TAO_MODE_FAULT, TAO_MODE_HOLD}};
   auto is_allowed = [&](int from, int to) {
     if (from == to) return true;
     for (const Edge &e : allowed)
