@@ -19,11 +19,17 @@
  *       B = tau (1 - tau)^3 (1 + 3 tau),  C = tau^2 (1 - tau)^3 / 2   (w, B, C: the quintic's boundary basis),
  *     with v0 taken half a cycle later than the backward difference (+ a0 dt / 2) so the first recovery command
  *     continues the command's last second difference. The command is C^2 across the exit and at the end (e, e', e''
- *     = 0 at tau = 1), and Algorithm 1's recovery is the special case v0 = a0 = 0. T is the larger of blend_time
- *     and what the limits need for (e0, v0, a0): the residual's peaks |e'| <= 1.875 |e0|/T + |v0| + 0.0678 |a0| T
- *     and |e''| <= 5.774 |e0|/T^2 + 3.941 |v0|/T + |a0| must fit 90 % of the headroom the reference leaves under
- *     qd_max / qdd_max at the exit (at least 20 % of the limits), T rounded up to whole cycles: the recovery ends on
- *     the reference at the cycle it planned, without the limiter (the limiter stays as the safety net).
+ *     = 0 at tau = 1), and Algorithm 1's recovery is the special case v0 = a0 = 0. Why not the paper's: see above;
+ *     the point of the blend is a smooth hand-over, which needs the command's velocity and acceleration too.
+ *     T is the larger of blend_time and what the limits need for (e0, v0, a0) on the reference's rate at the exit
+ *     (vr, ar, taken as kept over the recovery). With the exact ranges of the basis' derivatives (B' in
+ *     [-0.512, 1], C'' in [-0.374, 1]; peaks |w'| 1.875, |w''| 5.774, |B''| 3.940, |C'| 0.0678) the command's
+ *       velocity  |q_pos' + e'|  <= max(|vr + v0|, |vr - 0.512 v0|) + 1.875 |e0| / T + 0.0678 |a0| T
+ *       accel.    |q_pos'' + e''| <= max(|ar + a0|, |ar - 0.374 a0|) + 5.774 |e0| / T^2 + 3.940 |v0| / T
+ *     and both must stay within 90 % of qd_max / qdd_max (the terms in T get at least 10 % of the limit). The
+ *     velocity bound is convex in T (a0 drifts the residual over a long T): a start state that no T fits gets the
+ *     T of the smallest bound. T is rounded up to whole cycles (at most 60 s): at the planned last cycle tau = 1
+ *     exactly, e = 0 and q_cmd = q_pos. The limiter stays in the loop as the safety net.
  */
 #ifndef TAO_GATE_H
 #define TAO_GATE_H
