@@ -83,6 +83,7 @@ TEST(Config, EveryFieldIsRequiredAndItsAbsenceIsNamed) {
     if (!lines[i].empty() && lines[i][0] == '[') section = lines[i];
     std::smatch m;
     if (!std::regex_search(lines[i], m, kv)) continue;
+    if (m[1] == "recovery") continue;  // the one optional key (absent = "paper"): its own test below
     std::string cut;
     for (size_t j = 0; j < lines.size(); ++j)
       if (j != i) cut += lines[j] + "\n";
@@ -92,6 +93,31 @@ TEST(Config, EveryFieldIsRequiredAndItsAbsenceIsNamed) {
     ++checked;
   }
   EXPECT_GT(checked, 40);
+}
+
+// gate.recovery: "c2" in the default file; absent = "paper" (the only recovery before the key existed, so older
+// configs and the config text of older record logs keep the behaviour they ran with); anything else is named.
+TEST(Config, GateRecoveryIsC2ByDefaultPaperWhenAbsentAndOtherwiseAnError) {
+  const std::string text = DefaultText();
+  Result r = Load(text);
+  ASSERT_EQ(r.rc, 0) << r.err;
+  EXPECT_EQ(r.cfg.arm[TAO_ARM_RIGHT].gate.recovery, TAO_GATE_RECOVERY_C2);
+  const size_t k = text.find("\nrecovery = ");
+  ASSERT_NE(k, std::string::npos);
+  r = Load(text.substr(0, k + 1) + text.substr(text.find('\n', k + 1) + 1));
+  ASSERT_EQ(r.rc, 0) << r.err;
+  EXPECT_EQ(r.cfg.arm[TAO_ARM_RIGHT].gate.recovery, TAO_GATE_RECOVERY_PAPER);
+  EXPECT_EQ(r.cfg.arm[TAO_ARM_LEFT].gate.recovery, TAO_GATE_RECOVERY_PAPER);
+  r = Load(SetKey(text, "common.gate", "recovery", "\"paper\""));
+  EXPECT_EQ(r.cfg.arm[TAO_ARM_LEFT].gate.recovery, TAO_GATE_RECOVERY_PAPER);
+  r = Load(SetKey(text, "common.gate", "recovery", "\"smooth\""));
+  EXPECT_EQ(r.rc, -1);
+  EXPECT_NE(r.err.find("gate.recovery"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("\"c2\""), std::string::npos) << r.err;
+  r = Load(text + "\n[arm.left.gate]\nrecovery = \"paper\"\n");
+  ASSERT_EQ(r.rc, 0) << r.err;
+  EXPECT_EQ(r.cfg.arm[TAO_ARM_LEFT].gate.recovery, TAO_GATE_RECOVERY_PAPER);
+  EXPECT_EQ(r.cfg.arm[TAO_ARM_RIGHT].gate.recovery, TAO_GATE_RECOVERY_C2);
 }
 
 TEST(Config, OutOfRangeValuesAreNamedWithTheAllowedRange) {
