@@ -5,7 +5,7 @@
 The policy sends 5 Hz chunks of 30 Hz frames (joint targets from the kinematics' position IK along a tool path,
 a desired wrench and a contact probability p_c): approach the surface, press with F_d = 10 N while wiping
 along x, lift off. Writes plots into out/ and prints where they are:
-  out/core_demo_wrench.png   measured (compensated) vs desired wrench, the gate g and the recovery blend shaded
+  out/core_demo_wrench.png   measured (compensated) vs desired wrench, the gate g and the recovery after contact shaded
   out/core_demo_qcmd.png     q_cmd and q_pos around the transitions into and out of contact
   out/core_demo.csv          every cycle: time, mode, gate, blend, F_ext, F_d, TCP z, q_cmd, q_pos
 """
@@ -131,7 +131,7 @@ def main() -> int:
     def shade(ax):
         t, g, b = log["t"], log["gate"], log["blend"]
         for mask, color, label in ((g == 1, "tab:orange", "gate g = 1 (admittance)"),
-                                   (b == 1, "tab:green", "recovery blend w(s)")):
+                                   (b == 1, "tab:green", "recovery after contact (gate.recovery)")):
             edges = np.flatnonzero(np.diff(np.concatenate([[0], mask.astype(int), [0]])))
             for j, (a, e) in enumerate(zip(edges[0::2], edges[1::2])):
                 ax.axvspan(t[a], t[min(e, len(t) - 1)], color=color, alpha=0.15, label=label if j == 0 else None)
@@ -168,7 +168,7 @@ def main() -> int:
             ax.plot(t, log["q_cmd"][lo:hi, j], color=color, label=f"q_cmd joint {j + 1}")
             ax.plot(t, log["q_pos"][lo:hi, j], "--", color=color, label=f"q_pos joint {j + 1}")
         ax.axvline(log["t"][c], color="k", lw=0.8)
-        ax.set_title("contact entry (g: 0 -> 1)" if gate[c] == 1 else "contact exit (g: 1 -> 0, blend)")
+        ax.set_title("contact entry (g: 0 -> 1)" if gate[c] == 1 else "contact exit (g: 1 -> 0, recovery)")
         ax.set_xlabel("time [s]")
         ax.set_ylabel("[rad]")
         ax.legend(fontsize=7)
