@@ -10,9 +10,12 @@ rc=0
 # denies SCHED_FIFO, which the real-time lateness bench wants). Everything that talks (udp CAN, LCM) stays
 # inside the netns.
 no_network="bench_io_rt bench_core bench_kin bench_infer bench_can_codec"
+# Anchors that a Python bench runs itself, to print them next to the figure they anchor (same run).
+anchor_of_py="bench_lcm_rtt"
 for b in build/release/bench/*; do
   [ -x "$b" ] || continue
   name="$(basename "$b")"
+  [[ " $anchor_of_py " == *" $name "* ]] && continue
   echo "=== $name ==="
   if [[ " $no_network " == *" $name "* ]]; then "$b" || rc=1; else scripts/netns.sh "$b" || rc=1; fi
 done

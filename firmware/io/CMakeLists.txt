@@ -43,3 +43,6 @@ endif()
 
 tao_add_bench(bench_io_rt bench/bench_io_rt.c)
 target_link_libraries(bench_io_rt PRIVATE tao_io)
+# The anchor of the chunk latency figures in bench_hil.py (it runs this first; run_bench.sh skips it).
+tao_add_bench(bench_lcm_rtt bench/bench_lcm_rtt.c)
+target_link_libraries(bench_lcm_rtt PRIVATE tao_io)

@@ -7,7 +7,8 @@ chunks (``TAO_CHUNK_<ARM>``, ``tao.chunk_t``):
 - lockstep (``state.chunk_request == 1``): the firmware's simulated clock waits for the answer to exactly that
   observation, so the episode is deterministic; ``utime`` of the chunk is then the observation's time;
 - real time: the source runs on its own 5 Hz clock from the newest state; ``utime`` is CLOCK_MONOTONIC [us]
-  (the firmware's real-time clock base), so publish -> consumption latency can be measured.
+  (the firmware's real-time clock base) at publish, after the prediction, so publish -> consumption latency
+  can be measured.
 
 A policy implements :class:`Policy` (``predict(state) -> Prediction``); :func:`serve` does the LCM part.
 """
@@ -90,10 +91,15 @@ def serve(policy: Policy, arm: int, url: str = LCM_URL, realtime: bool = False, 
 
     answered: dict[int, bytes] = {}  # lockstep: observation cycle -> the chunk sent for it
 
-    def publish(state: state_t, utime: int) -> bytes:
+    def publish(state: state_t, utime: int | None) -> bytes:
+        """utime None (real time): the publish time, stamped after the prediction (the latency measured from
+        it is the transport's, not the policy's compute time)."""
         pred = policy.predict(state)
         seq[0] += 1
-        data = make_chunk(pred, state, seq[0], utime, policy.model_id).encode()
+        m = make_chunk(pred, state, seq[0], 0 if utime is None else utime, policy.model_id)
+        if utime is None:
+            m.utime = time.monotonic_ns() // 1000
+        data = m.encode()
         lc.publish(f"TAO_CHUNK_{name}", data)
         return data
 
@@ -135,7 +141,7 @@ def serve(policy: Policy, arm: int, url: str = LCM_URL, realtime: bool = False, 
                 with lock:
                     s = latest[0]
                 if s is not None:
-                    publish(s, time.monotonic_ns() // 1000)
+                    publish(s, None)
     except KeyboardInterrupt:
         pass
     log(f"[chunk_source] {policy.model_id}: {seq[0]} chunks sent on TAO_CHUNK_{name}; states rejected {rejected}")

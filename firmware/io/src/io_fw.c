@@ -24,12 +24,14 @@ void fw_options_default(fw_options_t *o) {
   o->sync_timeout_us = 250000; /* > the scheduling stalls of a loaded 2-core CI machine */
   o->feedback_timeout_us = 100000;
   o->rt_priority = 80;
+  o->io_priority = 60; /* below the loop (80) and the emulator's robot clock (70) */
   o->rezero_at_start = 1;
 }
 
 int fw_init(fw_t *fw, const fw_options_t *o, char *msg, size_t msg_len) {
   memset(fw, 0, sizeof *fw);
   fw->opt = *o;
+  fw->rt.pm_qos_fd = -1;
   fw->policy_alive = 1;
   if (o->narms < 1 || o->narms > IO_NARMS) {
     snprintf(msg, msg_len, "--arms: 1 or 2 arms");
@@ -61,14 +63,17 @@ int fw_init(fw_t *fw, const fw_options_t *o, char *msg, size_t msg_len) {
   lc.rt_mode = (int8_t)!o->lockstep;
   lc.wait_when_full = o->lockstep;
   lc.telemetry_batch = o->telemetry_batch;
+  lc.rx_priority = o->lockstep ? 0 : o->io_priority;
   fw->lcm = io_lcm_start(&lc, msg, msg_len);
   if (!fw->lcm) return -1;
   if (!o->lockstep) {
     fw->rt = io_rt_setup(o->rt_priority);
     char text[IO_TEXT_MAX];
-    snprintf(text, sizeof text, "real time: SCHED_FIFO %s, mlockall %s",
+    const int io_fifo = o->io_priority > 0 && io_lcm_rx_fifo_errno(fw->lcm) == 0;
+    snprintf(text, sizeof text, "real time: SCHED_FIFO %s, mlockall %s, CPU latency 0 us %s, LCM threads %s",
              fw->rt.sched_fifo ? "granted" : (o->rt_priority ? "NOT permitted, running SCHED_OTHER" : "not asked"),
-             fw->rt.mlocked ? "ok" : "NOT permitted (page faults possible)");
+             fw->rt.mlocked ? "ok" : "NOT permitted (page faults possible)",
+             fw->rt.pm_qos_fd >= 0 ? "held" : "not held", io_fifo ? "SCHED_FIFO" : "SCHED_OTHER");
     fw_post_event(fw, 0, 0, -1, fw->rt.sched_fifo && fw->rt.mlocked ? TAO_EVENT_T_KIND_START : TAO_EVENT_T_KIND_WARN, 0, 0, 0, text);
   }
   char text[IO_TEXT_MAX];
@@ -101,6 +106,7 @@ void fw_shutdown(fw_t *fw, const char *why) {
     io_lcm_stop(fw->lcm); /* drains the ring, flushes and closes the log */
     fw->lcm = NULL;
   }
+  io_rt_release(&fw->rt);
   for (int a = 0; a < fw->opt.narms; ++a)
     if (fw->bus_open[a]) io_bus_close(&fw->bus[a]);
 }

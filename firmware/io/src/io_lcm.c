@@ -8,6 +8,7 @@
 #include <lcm/eventlog.h>
 #include <lcm/lcm.h>
 #include <pthread.h>
+#include <sched.h>
 #include <stdatomic.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -41,6 +42,7 @@ struct io_lcm {
   lcm_eventlog_t *log;
   pthread_t thread;
   int thread_started;
+  int rx_fifo_errno; /* cfg.rx_priority > 0: 0 = granted */
   _Atomic int stop;
   int narms;
   int arms[IO_NARMS];
@@ -309,6 +311,29 @@ static int write_meta(io_lcm_t *io, const io_lcm_config_t *cfg) {
   return rc;
 }
 
+/* The lcm_t, the subscriptions and the io thread; 0, or -1 with the message in err. */
+static int start_rx(io_lcm_t *io, const io_lcm_config_t *cfg, char *err, size_t errlen) {
+  io->lcm = lcm_create(cfg->url);
+  if (!io->lcm) {
+    snprintf(err, errlen, "io_lcm: lcm_create(\"%s\") failed (multicast route? run inside scripts/netns.sh)",
+             cfg->url ? cfg->url : "(default)");
+    return -1;
+  }
+  for (int a = 0; a < cfg->narms; ++a) {
+    char chan[32];
+    snprintf(chan, sizeof chan, "TAO_CHUNK_%s", io_arm_name[io->arms[a]]);
+    io->rx_ctx[a].io = io;
+    io->rx_ctx[a].a = a;
+    io->subs[a] = lcm_subscribe(io->lcm, chan, on_chunk, &io->rx_ctx[a]);
+  }
+  if (pthread_create(&io->thread, NULL, io_thread, io) != 0) {
+    snprintf(err, errlen, "io_lcm: cannot start the io thread");
+    return -1;
+  }
+  io->thread_started = 1;
+  return 0;
+}
+
 /* ---------------------------------------------------------------------------------------------- life cycle */
 io_lcm_t *io_lcm_start(const io_lcm_config_t *cfg, char *err, size_t errlen) {
   if (cfg->narms < 1 || cfg->narms > IO_NARMS) {
@@ -357,13 +382,6 @@ io_lcm_t *io_lcm_start(const io_lcm_config_t *cfg, char *err, size_t errlen) {
     snprintf(io->chan_state[arm], sizeof io->chan_state[arm], "TAO_STATE_%s", io_arm_name[arm]);
     snprintf(io->chan_telem[arm], sizeof io->chan_telem[arm], "TAO_TELEMETRY_%s", io_arm_name[arm]);
   }
-  io->lcm = lcm_create(cfg->url);
-  if (!io->lcm) {
-    snprintf(err, errlen, "io_lcm: lcm_create(\"%s\") failed (multicast route? run inside scripts/netns.sh)",
-             cfg->url ? cfg->url : "(default)");
-    io_lcm_stop(io);
-    return NULL;
-  }
   if (cfg->log_path) {
     io->log = lcm_eventlog_create(cfg->log_path, "w");
     if (!io->log) {
@@ -377,21 +395,26 @@ io_lcm_t *io_lcm_start(const io_lcm_config_t *cfg, char *err, size_t errlen) {
       return NULL;
     }
   }
-  for (int a = 0; a < cfg->narms; ++a) {
-    char chan[32];
-    snprintf(chan, sizeof chan, "TAO_CHUNK_%s", io_arm_name[io->arms[a]]);
-    io->rx_ctx[a].io = io;
-    io->rx_ctx[a].a = a;
-    io->subs[a] = lcm_subscribe(io->lcm, chan, on_chunk, &io->rx_ctx[a]);
+  /* Real time: the threads created from here on (LCM's receive thread in lcm_create/lcm_subscribe, which reads
+   * the socket and wakes ours through a pipe, and the io thread) inherit SCHED_FIFO; the caller's own
+   * scheduling is restored afterwards. */
+  int policy = SCHED_OTHER;
+  struct sched_param sp;
+  memset(&sp, 0, sizeof sp);
+  if (cfg->rx_priority > 0) {
+    pthread_getschedparam(pthread_self(), &policy, &sp);
+    io->rx_fifo_errno = io_rt_thread_fifo(cfg->rx_priority);
   }
-  if (pthread_create(&io->thread, NULL, io_thread, io) != 0) {
-    snprintf(err, errlen, "io_lcm: cannot start the io thread");
+  const int rc = start_rx(io, cfg, err, errlen);
+  if (cfg->rx_priority > 0) pthread_setschedparam(pthread_self(), policy, &sp);
+  if (rc != 0) {
     io_lcm_stop(io);
     return NULL;
   }
-  io->thread_started = 1;
   return io;
 }
+
+int io_lcm_rx_fifo_errno(const io_lcm_t *io) { return io->rx_fifo_errno; }
 
 void io_lcm_stop(io_lcm_t *io) {
   if (!io) return;

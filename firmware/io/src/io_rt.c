@@ -3,9 +3,12 @@
 #include "tao/io_rt.h"
 
 #include <errno.h>
+#include <fcntl.h>
 #include <sched.h>
 #include <string.h>
 #include <sys/mman.h>
+#include <sys/prctl.h>
+#include <unistd.h>
 
 int64_t io_now_ns(void) {
   struct timespec ts;
@@ -13,19 +16,47 @@ int64_t io_now_ns(void) {
   return (int64_t)ts.tv_sec * 1000000000LL + ts.tv_nsec;
 }
 
+int io_rt_thread_fifo(int priority) {
+  struct sched_param sp;
+  memset(&sp, 0, sizeof sp);
+  sp.sched_priority = priority;
+  /* sched_setscheduler(0, ...) acts on the calling thread (Linux: a thread is a task) */
+  return sched_setscheduler(0, priority > 0 ? SCHED_FIFO : SCHED_OTHER, &sp) == 0 ? 0 : errno;
+}
+
+/* A PM QoS request: the CPUs' idle states may wake no slower than `us`; held while the fd is open. */
+static int pm_qos_request(int32_t us, int *err) {
+  int fd = open("/dev/cpu_dma_latency", O_WRONLY | O_CLOEXEC);
+  if (fd < 0) {
+    *err = errno;
+    return -1;
+  }
+  if (write(fd, &us, sizeof us) != (ssize_t)sizeof us) {
+    *err = errno;
+    close(fd);
+    return -1;
+  }
+  return fd;
+}
+
 io_rt_setup_t io_rt_setup(int priority) {
   io_rt_setup_t s;
   memset(&s, 0, sizeof s);
+  s.pm_qos_fd = -1;
+  prctl(PR_SET_TIMERSLACK, 1UL, 0UL, 0UL, 0UL); /* no 50 us default slack on clock_nanosleep */
   if (priority > 0) {
-    struct sched_param sp;
-    memset(&sp, 0, sizeof sp);
-    sp.sched_priority = priority;
-    if (sched_setscheduler(0, SCHED_FIFO, &sp) == 0) s.sched_fifo = 1;
-    else s.fifo_errno = errno;
+    s.fifo_errno = io_rt_thread_fifo(priority);
+    s.sched_fifo = s.fifo_errno == 0;
     if (mlockall(MCL_CURRENT | MCL_FUTURE) == 0) s.mlocked = 1;
     else s.mlock_errno = errno;
+    s.pm_qos_fd = pm_qos_request(0, &s.pm_qos_errno);
   }
   return s;
+}
+
+void io_rt_release(io_rt_setup_t *s) {
+  if (s->pm_qos_fd >= 0) close(s->pm_qos_fd);
+  s->pm_qos_fd = -1;
 }
 
 void io_late_hist_reset(io_late_hist_t *h) { memset(h, 0, sizeof *h); }
@@ -64,19 +95,22 @@ void io_rt_clock_start(io_rt_clock_t *c, int64_t period_ns) {
   c->next_ns = io_now_ns() + period_ns;
 }
 
-int64_t io_rt_clock_wait(io_rt_clock_t *c) {
-  int64_t now = io_now_ns();
-  if (now - c->next_ns >= c->period_ns) {
-    int64_t skipped = (now - c->next_ns) / c->period_ns;
+int64_t io_rt_clock_woke(io_rt_clock_t *c, int64_t now_ns) {
+  const int64_t late = now_ns - c->next_ns;
+  if (late >= c->period_ns) { /* the deadlines after the one slept for are gone too: run the newest only */
+    const int64_t skipped = late / c->period_ns;
     c->missed_cycles += skipped;
     c->next_ns += skipped * c->period_ns;
   }
+  c->next_ns += c->period_ns;
+  return late < 0 ? 0 : late;
+}
+
+int64_t io_rt_clock_wait(io_rt_clock_t *c) {
   struct timespec ts = to_ts(c->next_ns);
   while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, NULL) == EINTR) {
   }
-  int64_t late = io_now_ns() - c->next_ns;
-  c->next_ns += c->period_ns;
-  return late < 0 ? 0 : late;
+  return io_rt_clock_woke(c, io_now_ns()); /* stamped first thing after the wake-up, as cyclictest does */
 }
 
 void io_rt_clock_done(io_rt_clock_t *c) {

@@ -51,6 +51,31 @@ TEST(IoRt, AStallIsCountedAsMissedCyclesNotCaughtUpInABurst) {
   EXPECT_GE(t_catchup, t);
 }
 
+TEST(IoRt, AWakeUpMoreThanAPeriodLateRunsOneCycleForTheNewestDeadlineAndCountsTheRest) {
+  constexpr int64_t T = 1000000;
+  io_rt_clock_t c;
+  io_rt_clock_start(&c, T);
+  c.next_ns = 10 * T;  // made-up times: the deadline slept for is 10 T
+  // On time (30 us late): deadline 10 T served, next 11 T, nothing missed.
+  EXPECT_EQ(io_rt_clock_woke(&c, 10 * T + 30000), 30000);
+  EXPECT_EQ(c.next_ns, 11 * T);
+  EXPECT_EQ(c.missed_cycles, 0);
+  // Woken 1.5 T late for 11 T: 12 T has passed as well. The cycle runs for 12 T (next - T) and 11 T is a
+  // missed cycle; the next sleep is for 13 T, in the future: no second cycle right behind this one.
+  EXPECT_EQ(io_rt_clock_woke(&c, 11 * T + 3 * T / 2), 3 * T / 2);  // the lateness against the deadline slept for
+  EXPECT_EQ(c.next_ns - T, 12 * T);
+  EXPECT_EQ(c.missed_cycles, 1);
+  EXPECT_GT(c.next_ns, 11 * T + 3 * T / 2);
+  // 4.2 T late for 13 T: 14 .. 17 T passed too; 13 .. 16 T are missed, 17 T runs, 18 T is next.
+  EXPECT_EQ(io_rt_clock_woke(&c, 13 * T + 4200000), 4200000);
+  EXPECT_EQ(c.missed_cycles, 5);
+  EXPECT_EQ(c.next_ns, 18 * T);
+  // Just under a period late: still this deadline's cycle (late, but not missed).
+  EXPECT_EQ(io_rt_clock_woke(&c, 18 * T + T - 1), T - 1);
+  EXPECT_EQ(c.missed_cycles, 5);
+  EXPECT_EQ(c.next_ns, 19 * T);
+}
+
 TEST(IoRt, ThePhaseLockPutsTheDeadlineHalfAPeriodAfterTheRobotsSyncAndHoldsItThroughJitter) {
   const int64_t T = 1000000;  // 1 ms [ns]
   // First SYNC: the whole error at once, wrapped to [-T/2, T/2): a deadline 100 us after the SYNC moves

@@ -135,12 +135,17 @@ typedef struct {
   int wait_when_full;       /* 1: io_lcm_post waits for room instead of dropping (lockstep) */
   int telemetry_batch;      /* telemetry samples per TAO_TELEMETRY_<ARM> message, 1..IO_TELEMETRY_BATCH_MAX
                              * (0 = default 10) */
+  int rx_priority;          /* 1..99: the io thread and LCM's own receive thread run SCHED_FIFO at this
+                             * priority (real time: a chunk must not wait behind ordinary processes);
+                             * 0 = they inherit the caller's scheduling */
 } io_lcm_config_t;
 
 typedef struct io_lcm io_lcm_t;
 
 /* Create the lcm_t, open the log, subscribe, allocate the rings, start the thread. NULL + message in err. */
 io_lcm_t *io_lcm_start(const io_lcm_config_t *cfg, char *err, size_t errlen);
+/* cfg.rx_priority > 0: 0 if SCHED_FIFO was granted to the io and LCM receive threads, else the errno. */
+int io_lcm_rx_fifo_errno(const io_lcm_t *io);
 /* Drain what is queued, flush and close the log, stop the thread, free everything. */
 void io_lcm_stop(io_lcm_t *io);
 

@@ -41,7 +41,8 @@ typedef struct {
   int64_t chunk_wait_us;            /* lockstep sync: give up waiting for a chunk after this long (wall) */
   int64_t sync_timeout_us;          /* lockstep: no SYNC for this long = bus silence (wall) */
   int64_t feedback_timeout_us;      /* lockstep: joint state + wrench of cycle k must follow SYNC(k) within this */
-  int rt_priority;                  /* real time: SCHED_FIFO priority (0 = don't ask) */
+  int rt_priority;                  /* real time: SCHED_FIFO priority of the loop (0 = don't ask) */
+  int io_priority;                  /* real time: SCHED_FIFO priority of the LCM threads (0 = SCHED_OTHER) */
   int rezero_at_start;              /* deliver TAO_CMD_REZERO on the first cycle with fresh feedback */
   int quiet;
 } fw_options_t;

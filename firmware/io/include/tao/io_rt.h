@@ -2,7 +2,13 @@
  *
  * Absolute deadlines (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME)) so that the period never drifts with
  * the step's duration; SCHED_FIFO and mlockall where the kernel permits (an unprivileged user or a container
- * usually gets EPERM: io_rt_setup() says so and the loop runs anyway under SCHED_OTHER). */
+ * usually gets EPERM: io_rt_setup() says so and the loop runs anyway under SCHED_OTHER).
+ *
+ * io_rt_setup() asks for what cyclictest asks for, because the wake-up lateness is measured against it
+ * (firmware/io/bench/bench_io_rt.c): besides SCHED_FIFO + mlockall, a CPU wake-up latency request of 0 us
+ * (PM QoS, /dev/cpu_dma_latency, held open for the run) — on this VM the idle vCPU then polls instead of
+ * halting (cpuidle haltpoll), which is most of the gap to cyclictest — and a timer slack of 1 ns (the
+ * kernel's default 50 us slack applies to SCHED_OTHER sleeps, i.e. whenever SCHED_FIFO was refused). */
 #ifndef TAO_IO_RT_H
 #define TAO_IO_RT_H
 
@@ -20,10 +26,18 @@ typedef struct {
   int mlocked;      /* 1 if mlockall(MCL_CURRENT|MCL_FUTURE) succeeded */
   int fifo_errno;   /* why not, else 0 */
   int mlock_errno;
+  int pm_qos_fd;    /* /dev/cpu_dma_latency holding a 0 us request (closed by io_rt_release), else -1 */
+  int pm_qos_errno; /* why not, else 0 */
 } io_rt_setup_t;
 
-/* Try SCHED_FIFO at `priority` (1..99, 0 = don't try) and mlockall; never fails. */
+/* For the calling thread: timer slack 1 ns; with `priority` 1..99 also SCHED_FIFO at `priority`, mlockall and
+ * the 0 us PM QoS request (0 = none of these). Never fails: what was refused is in the result. */
 io_rt_setup_t io_rt_setup(int priority);
+/* Drop the PM QoS request (the kernel drops it too when the process exits). */
+void io_rt_release(io_rt_setup_t *s);
+/* SCHED_FIFO at `priority` for the calling thread only (0: SCHED_OTHER); 0 or the errno. Threads created
+ * afterwards inherit it (glibc's default PTHREAD_INHERIT_SCHED). */
+int io_rt_thread_fifo(int priority);
 
 /* Lateness histogram: 1 us bins up to 10 ms, the rest in the last bin; fixed storage, no allocation. */
 #define IO_LATE_BINS 10001
@@ -47,10 +61,14 @@ typedef struct {
 } io_rt_clock_t;
 
 void io_rt_clock_start(io_rt_clock_t *c, int64_t period_ns);
-/* Sleep until the next deadline; returns the wake-up lateness [ns] (>= 0). If the deadline is already more
- * than one period gone, the missed deadlines are counted and the schedule moves to the next one in the future
- * (no burst of catch-up cycles). */
+/* Sleep until the next deadline; returns the wake-up lateness [ns] (>= 0) against the deadline slept for.
+ * A wake-up (or a cycle's work) more than a period late means later deadlines are gone too: they are counted
+ * in missed_cycles and the cycle runs for the newest deadline passed (next_ns - period_ns afterwards), so one
+ * wake-up runs one cycle, never a burst of catch-up cycles. */
 int64_t io_rt_clock_wait(io_rt_clock_t *c);
+/* The bookkeeping of io_rt_clock_wait after the sleep, at time now_ns (pure; unit-tested with made-up times):
+ * returns the lateness against next_ns, skips and counts the deadlines that passed after it. */
+int64_t io_rt_clock_woke(io_rt_clock_t *c, int64_t now_ns);
 /* Call when the cycle's work is done: counts an overrun when it ended past the next deadline. */
 void io_rt_clock_done(io_rt_clock_t *c);
 /* Move every later deadline by shift_ns (the phase lock below). */
