@@ -55,8 +55,10 @@ static void usage(FILE *f) {
           "  --feedback-timeout-ms N  lockstep: joint state + wrench of cycle k must follow SYNC(k) within N ms,\n"
           "                        else the cycle runs without fresh feedback (default 100; slow VMs need more)\n"
           "  --rt-priority N       real time: SCHED_FIFO priority of the loop, 0 = don't ask (default 80); with it\n"
-          "                        mlockall and a 0 us CPU wake-up latency request (/dev/cpu_dma_latency, as\n"
-          "                        cyclictest does)\n"
+          "                        mlockall\n"
+          "  --cpu-latency-us N    while running, ask that idle CPUs wake within N us (/dev/cpu_dma_latency, as\n"
+          "                        cyclictest does; a VM's idle vCPU then polls instead of halting); -1 = don't\n"
+          "                        ask (default 0; needs root, else it runs without)\n"
           "  --io-priority N       real time: SCHED_FIFO priority of the LCM receive/publish threads, below the\n"
           "                        loop's and the emulator's; 0 = SCHED_OTHER (default 60)\n"
           "  --no-rezero           don't re-capture the F/T bias on the first cycle\n"
@@ -87,7 +89,7 @@ int main(int argc, char **argv) {
   fw_options_t o;
   fw_options_default(&o);
   enum { O_ARMS = 256, O_CAN, O_CANL, O_LCM, O_LOG, O_CYC, O_TDEC, O_TBATCH, O_NOSYNC, O_LAT, O_WAIT, O_SYNCTO, O_PRIO,
-         O_NOREZ, O_RT, O_LS, O_QUIET, O_CONFIG, O_FBTO, O_IOPRIO };
+         O_NOREZ, O_RT, O_LS, O_QUIET, O_CONFIG, O_FBTO, O_IOPRIO, O_CPULAT };
   static const struct option longopts[] = {
       {"config", required_argument, 0, O_CONFIG}, {"arms", required_argument, 0, O_ARMS},
       {"can", required_argument, 0, O_CAN}, {"can-left", required_argument, 0, O_CANL},
@@ -97,6 +99,7 @@ int main(int argc, char **argv) {
       {"no-sync-policy", no_argument, 0, O_NOSYNC}, {"policy-latency-ms", required_argument, 0, O_LAT},
       {"chunk-wait-ms", required_argument, 0, O_WAIT}, {"sync-timeout-ms", required_argument, 0, O_SYNCTO},
       {"rt-priority", required_argument, 0, O_PRIO}, {"io-priority", required_argument, 0, O_IOPRIO},
+      {"cpu-latency-us", required_argument, 0, O_CPULAT},
       {"feedback-timeout-ms", required_argument, 0, O_FBTO}, {"no-rezero", no_argument, 0, O_NOREZ},
       {"realtime", no_argument, 0, O_RT}, {"lockstep", no_argument, 0, O_LS}, {"quiet", no_argument, 0, O_QUIET},
       {"help", no_argument, 0, 'h'}, {0, 0, 0, 0}};
@@ -125,6 +128,7 @@ int main(int argc, char **argv) {
       case O_FBTO: o.feedback_timeout_us = atoll(optarg) * 1000; break;
       case O_PRIO: o.rt_priority = atoi(optarg); break;
       case O_IOPRIO: o.io_priority = atoi(optarg); break;
+      case O_CPULAT: o.cpu_latency_us = atoi(optarg); break;
       case O_NOREZ: o.rezero_at_start = 0; break;
       case O_RT: o.lockstep = 0; break;
       case O_LS: o.lockstep = 1; break;

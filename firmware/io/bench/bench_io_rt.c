@@ -89,7 +89,7 @@ int main(void) {
   const char *env = getenv("TAO_BENCH_SECONDS"), *benv = getenv("TAO_BENCH_BLOCK_S");
   const double seconds = env ? atof(env) : 60.0, block = benv ? atof(benv) : 10.0;
   const int rounds = (int)(seconds / block + 0.5) > 0 ? (int)(seconds / block + 0.5) : 1;
-  io_rt_setup_t rt = io_rt_setup(80);
+  io_rt_setup_t rt = io_rt_setup(80, 0);
   char load0[128], load1[128];
   load(load0, sizeof load0);
   printf("bench_io_rt: bare 1 kHz loop, %d x %.0f s blocks alternating with cyclictest -m -p 80 -i 1000; "
@@ -111,14 +111,10 @@ int main(void) {
       printf("  cyclictest did not run (apt package rt-tests, root for SCHED_FIFO): no anchor\n");
     }
     /* The firmware's clock without the 0 us CPU latency request (cyclictest, which holds one too, is done). */
-    const int fd = rt.pm_qos_fd;
-    rt.pm_qos_fd = -1;
-    if (fd >= 0) {
-      io_rt_setup_t drop = rt;
-      drop.pm_qos_fd = fd;
-      io_rt_release(&drop);
+    if (rt.pm_qos_fd >= 0) {
+      io_rt_release(&rt);
       run_loop(block / 2, &h_noqos, &noqos);
-      rt = io_rt_setup(80); /* ask again for the next round */
+      rt = io_rt_setup(80, 0); /* ask again for the next round */
     }
   }
   load(load1, sizeof load1);

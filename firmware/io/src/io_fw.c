@@ -25,6 +25,7 @@ void fw_options_default(fw_options_t *o) {
   o->feedback_timeout_us = 100000;
   o->rt_priority = 80;
   o->io_priority = 60; /* below the loop (80) and the emulator's robot clock (70) */
+  o->cpu_latency_us = 0;
   o->rezero_at_start = 1;
 }
 
@@ -66,11 +67,13 @@ int fw_init(fw_t *fw, const fw_options_t *o, char *msg, size_t msg_len) {
   lc.rx_priority = o->lockstep ? 0 : o->io_priority;
   fw->lcm = io_lcm_start(&lc, msg, msg_len);
   if (!fw->lcm) return -1;
+  /* Idle CPUs that wake fast, in both modes: a lockstep cycle is a ping-pong of wake-ups between processes,
+   * and on a VM a halted vCPU takes tens of us to wake (cpuidle haltpoll: with the request it polls). */
+  fw->rt = io_rt_setup(o->lockstep ? 0 : o->rt_priority, o->cpu_latency_us);
   if (!o->lockstep) {
-    fw->rt = io_rt_setup(o->rt_priority);
     char text[IO_TEXT_MAX];
     const int io_fifo = o->io_priority > 0 && io_lcm_rx_fifo_errno(fw->lcm) == 0;
-    snprintf(text, sizeof text, "real time: SCHED_FIFO %s, mlockall %s, CPU latency 0 us %s, LCM threads %s",
+    snprintf(text, sizeof text, "real time: SCHED_FIFO %s, mlockall %s, CPU latency request %s, LCM threads %s",
              fw->rt.sched_fifo ? "granted" : (o->rt_priority ? "NOT permitted, running SCHED_OTHER" : "not asked"),
              fw->rt.mlocked ? "ok" : "NOT permitted (page faults possible)",
              fw->rt.pm_qos_fd >= 0 ? "held" : "not held", io_fifo ? "SCHED_FIFO" : "SCHED_OTHER");

@@ -39,18 +39,18 @@ static int pm_qos_request(int32_t us, int *err) {
   return fd;
 }
 
-io_rt_setup_t io_rt_setup(int priority) {
+io_rt_setup_t io_rt_setup(int priority, int32_t cpu_latency_us) {
   io_rt_setup_t s;
   memset(&s, 0, sizeof s);
   s.pm_qos_fd = -1;
-  prctl(PR_SET_TIMERSLACK, 1UL, 0UL, 0UL, 0UL); /* no 50 us default slack on clock_nanosleep */
   if (priority > 0) {
     s.fifo_errno = io_rt_thread_fifo(priority);
     s.sched_fifo = s.fifo_errno == 0;
     if (mlockall(MCL_CURRENT | MCL_FUTURE) == 0) s.mlocked = 1;
     else s.mlock_errno = errno;
-    s.pm_qos_fd = pm_qos_request(0, &s.pm_qos_errno);
+    prctl(PR_SET_TIMERSLACK, 1UL, 0UL, 0UL, 0UL); /* no 50 us default slack when SCHED_FIFO is refused */
   }
+  if (cpu_latency_us >= 0) s.pm_qos_fd = pm_qos_request(cpu_latency_us, &s.pm_qos_errno);
   return s;
 }
 

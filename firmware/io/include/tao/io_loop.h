@@ -43,6 +43,7 @@ typedef struct {
   int64_t feedback_timeout_us;      /* lockstep: joint state + wrench of cycle k must follow SYNC(k) within this */
   int rt_priority;                  /* real time: SCHED_FIFO priority of the loop (0 = don't ask) */
   int io_priority;                  /* real time: SCHED_FIFO priority of the LCM threads (0 = SCHED_OTHER) */
+  int32_t cpu_latency_us;           /* PM QoS request while running, both modes (0; < 0 = not asked) */
   int rezero_at_start;              /* deliver TAO_CMD_REZERO on the first cycle with fresh feedback */
   int quiet;
 } fw_options_t;

@@ -30,9 +30,10 @@ typedef struct {
   int pm_qos_errno; /* why not, else 0 */
 } io_rt_setup_t;
 
-/* For the calling thread: timer slack 1 ns; with `priority` 1..99 also SCHED_FIFO at `priority`, mlockall and
- * the 0 us PM QoS request (0 = none of these). Never fails: what was refused is in the result. */
-io_rt_setup_t io_rt_setup(int priority);
+/* For the calling thread, with `priority` 1..99: SCHED_FIFO at `priority`, mlockall, timer slack 1 ns (0 = none
+ * of these). With cpu_latency_us >= 0 a PM QoS request that idle CPUs wake within that many us (held until
+ * io_rt_release; < 0 = not asked). Never fails: what was refused is in the result. */
+io_rt_setup_t io_rt_setup(int priority, int32_t cpu_latency_us);
 /* Drop the PM QoS request (the kernel drops it too when the process exits). */
 void io_rt_release(io_rt_setup_t *s);
 /* SCHED_FIFO at `priority` for the calling thread only (0: SCHED_OTHER); 0 or the errno. Threads created
