@@ -4,10 +4,10 @@
  * the step's duration; SCHED_FIFO and mlockall where the kernel permits (an unprivileged user or a container
  * usually gets EPERM: io_rt_setup() says so and the loop runs anyway under SCHED_OTHER).
  *
- * io_rt_setup() asks for what cyclictest asks for, because the wake-up lateness is measured against it
- * (firmware/io/bench/bench_io_rt.c): besides SCHED_FIFO + mlockall, a CPU wake-up latency request of 0 us
+ * io_rt_setup(80, 0) asks for what `cyclictest -m -p 80` asks for, because the wake-up lateness is measured
+ * against it (firmware/io/bench/bench_io_rt.c): SCHED_FIFO + mlockall, a CPU wake-up latency request of 0 us
  * (PM QoS, /dev/cpu_dma_latency, held open for the run) — on this VM the idle vCPU then polls instead of
- * halting (cpuidle haltpoll), which is most of the gap to cyclictest — and a timer slack of 1 ns (the
+ * halting (cpuidle haltpoll; bench_io_rt measures the loop without it too) — and a timer slack of 1 ns (the
  * kernel's default 50 us slack applies to SCHED_OTHER sleeps, i.e. whenever SCHED_FIFO was refused). */
 #ifndef TAO_IO_RT_H
 #define TAO_IO_RT_H
