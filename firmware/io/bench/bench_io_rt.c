@@ -47,7 +47,11 @@ static int run_cyclictest(double seconds, io_late_hist_t *h, long *cycles) {
   char line[512];
   long bin, count, seen = 0;
   int64_t max_us = -1;
+  int rest_of_line = 0; /* a long line ("# Histogram Overflow at cycle number: ...") comes in pieces */
   while (fgets(line, sizeof line, p)) {
+    const int piece = rest_of_line;
+    rest_of_line = strchr(line, '\n') == NULL;
+    if (piece) continue;
     if (sscanf(line, "%ld %ld", &bin, &count) == 2 && line[0] != '#') {
       if (bin >= 0 && bin < IO_LATE_BINS - 1 && count > 0) {
         h->bins[bin] += (uint64_t)count;

@@ -76,6 +76,23 @@ TEST(IoRt, AWakeUpMoreThanAPeriodLateRunsOneCycleForTheNewestDeadlineAndCountsTh
   EXPECT_EQ(c.next_ns, 19 * T);
 }
 
+TEST(IoRt, TheCpuLatencyRequestIsHeldOrItsRefusalSaidAndReleaseDropsIt) {
+  io_rt_setup_t s = io_rt_setup(0, 0);  // priority 0: no SCHED_FIFO, no mlockall; the PM QoS request only
+  EXPECT_EQ(s.sched_fifo, 0);
+  EXPECT_EQ(s.mlocked, 0);
+  if (s.pm_qos_fd >= 0) {
+    EXPECT_EQ(s.pm_qos_errno, 0);
+  } else {
+    EXPECT_NE(s.pm_qos_errno, 0) << "not held, and no reason given";
+  }
+  io_rt_release(&s);
+  EXPECT_EQ(s.pm_qos_fd, -1);
+  io_rt_release(&s);  // twice is harmless (fw_shutdown after a failed start)
+  io_rt_setup_t none = io_rt_setup(0, -1);
+  EXPECT_EQ(none.pm_qos_fd, -1);
+  EXPECT_EQ(none.pm_qos_errno, 0);
+}
+
 TEST(IoRt, ThePhaseLockPutsTheDeadlineHalfAPeriodAfterTheRobotsSyncAndHoldsItThroughJitter) {
   const int64_t T = 1000000;  // 1 ms [ns]
   // First SYNC: the whole error at once, wrapped to [-T/2, T/2): a deadline 100 us after the SYNC moves
