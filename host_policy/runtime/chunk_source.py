@@ -15,6 +15,7 @@ A policy implements :class:`Policy` (``predict(state) -> Prediction``); :func:`s
 from __future__ import annotations
 
 import dataclasses
+import struct
 import threading
 import time
 
@@ -60,6 +61,14 @@ def check_state(s: state_t, last_utime: int | None) -> str | None:
     return None
 
 
+def stamp_utime(encoded: bytes, utime: int) -> bytes:
+    """An encoded chunk_t with its utime replaced: utime is the message's first field
+    (lcmtypes/tao_chunk_t.lcm), big-endian right after the 8-byte type fingerprint."""
+    b = bytearray(encoded)
+    struct.pack_into(">q", b, 8, int(utime))
+    return bytes(b)
+
+
 def make_chunk(pred: Prediction, state: state_t, seq: int, utime: int, model_id: str) -> chunk_t:
     k = pred.q_target.shape[0]
     if pred.q_target.shape != (k, NUM_JOINTS) or pred.wrench_d.shape != (k, 6):
@@ -92,14 +101,13 @@ def serve(policy: Policy, arm: int, url: str = LCM_URL, realtime: bool = False, 
     answered: dict[int, bytes] = {}  # lockstep: observation cycle -> the chunk sent for it
 
     def publish(state: state_t, utime: int | None) -> bytes:
-        """utime None (real time): the publish time, stamped after the prediction (the latency measured from
-        it is the transport's, not the policy's compute time)."""
+        """utime None (real time): the publish time, stamped after the prediction and the encoding, so that
+        the latency measured from it is the transport's, not the policy's compute time."""
         pred = policy.predict(state)
         seq[0] += 1
-        m = make_chunk(pred, state, seq[0], 0 if utime is None else utime, policy.model_id)
+        data = make_chunk(pred, state, seq[0], 0 if utime is None else utime, policy.model_id).encode()
         if utime is None:
-            m.utime = time.monotonic_ns() // 1000
-        data = m.encode()
+            data = stamp_utime(data, time.monotonic_ns() // 1000)
         lc.publish(f"TAO_CHUNK_{name}", data)
         return data
 

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from hil_helpers import config
-from host_policy.runtime import FRAME_PERIOD_US, Prediction, check_state, make_chunk
+from host_policy.runtime import FRAME_PERIOD_US, Prediction, check_state, make_chunk, stamp_utime
 from host_policy.runtime.scripted import Script, ScriptedPolicy, minjerk
 from tao import chunk_t, state_t
 
@@ -37,6 +37,16 @@ def test_a_chunk_carries_the_observation_it_answers():
     assert (m.obs_utime, m.obs_cycle, m.seq, m.num_frames, m.frame_period_us) == (123000, 123, 9, 16, FRAME_PERIOD_US)
     with pytest.raises(ValueError):
         make_chunk(Prediction(np.zeros((16, 6)), np.zeros((16, 6)), 0.0), state(), 1, 0, "t")
+
+
+def test_the_publish_stamp_replaces_utime_and_nothing_else():
+    p = Prediction(q_target=np.full((16, 7), 0.5), wrench_d=np.full((16, 6), -2.0), p_contact=0.75)
+    data = make_chunk(p, state(utime=123000, cycle=123), 9, 124000, "t").encode()
+    stamped = stamp_utime(data, 987654321)
+    a, b = chunk_t.decode(data), chunk_t.decode(stamped)
+    assert (a.utime, b.utime) == (124000, 987654321)
+    b.utime = a.utime
+    assert b.encode() == data  # every other field bit-identical
 
 
 @pytest.fixture(scope="module")
