@@ -143,7 +143,8 @@ int main(void) {
     /* 1 us bins: a ratio of small numbers is within 1.2x when within one bin of it */
     const int ok50 = io_late_hist_quantile(&h_fw, 0.5) <= 1.2 * (double)io_late_hist_quantile(&h_ct, 0.5) + 1000;
     const int ok99 = io_late_hist_quantile(&h_fw, 0.99) <= 1.2 * (double)io_late_hist_quantile(&h_ct, 0.99) + 1000;
-    printf("target: p50 and p99 within 1.2x of cyclictest's (same run): p50 %.2fx, p99 %.2fx -> %s\n", r50, r99,
+    printf("target: p50 and p99 within 1.2x of cyclictest's (same run; or within one 1 us bin of it): p50 %.2fx, "
+           "p99 %.2fx -> %s\n", r50, r99,
            ok50 && ok99 ? "MET" : "NOT met");
   } else {
     printf("target: p50 and p99 within 1.2x of cyclictest's: NOT measured (no cyclictest)\n");
