@@ -7,7 +7,8 @@ chunks (``TAO_CHUNK_<ARM>``, ``tao.chunk_t``):
 - lockstep (``state.chunk_request == 1``): the firmware's simulated clock waits for the answer to exactly that
   observation, so the episode is deterministic; ``utime`` of the chunk is then the observation's time;
 - real time: the source runs on its own 5 Hz clock from the newest state; ``utime`` is CLOCK_MONOTONIC [us]
-  (the firmware's real-time clock base), so publish -> consumption latency can be measured.
+  (the firmware's real-time clock base) at publish, after the prediction, so publish -> consumption latency
+  can be measured.
 
 A policy implements :class:`Policy` (``predict(state) -> Prediction``); :func:`serve` does the LCM part. A policy
 that cannot answer an observation (its other inputs are missing, stale or not finite) raises :class:`NoChunk`:
@@ -19,6 +20,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import struct
 import threading
 import time
 
@@ -69,6 +71,14 @@ def check_state(s: state_t, last_utime: int | None) -> str | None:
     if last_utime is not None and s.utime < last_utime:
         return "time"
     return None
+
+
+def stamp_utime(encoded: bytes, utime: int) -> bytes:
+    """An encoded chunk_t with its utime replaced: utime is the message's first field
+    (lcmtypes/tao_chunk_t.lcm), big-endian right after the 8-byte type fingerprint."""
+    b = bytearray(encoded)
+    struct.pack_into(">q", b, 8, int(utime))
+    return bytes(b)
 
 
 def make_chunk(pred: Prediction, state: state_t, seq: int, utime: int, model_id: str) -> chunk_t:
@@ -132,7 +142,9 @@ def serve(policy: Policy, arm: int, url: str = LCM_URL, realtime: bool = False, 
         lc.publish(EVENT_CHANNEL, e.encode())
         log(f"[chunk_source] {e.text}")
 
-    def publish(state: state_t, utime: int, t_rx: float) -> bytes | None:
+    def publish(state: state_t, utime: int | None, t_rx: float) -> bytes | None:
+        """utime None (real time): the publish time, stamped after the prediction and the encoding, so that
+        the latency measured from it is the transport's, not the policy's compute time."""
         c0 = time.thread_time()
         try:
             pred = policy.predict(state)
@@ -142,7 +154,9 @@ def serve(policy: Policy, arm: int, url: str = LCM_URL, realtime: bool = False, 
         # +1 per chunk, and above the seq the firmware executes (state.chunk_seq): a restarted source goes on
         # from its predecessor's numbers instead of having its first chunks rejected as repeats.
         seq[0] = max(seq[0], int(state.chunk_seq)) + 1
-        data = make_chunk(pred, state, seq[0], utime, policy.model_id).encode()
+        data = make_chunk(pred, state, seq[0], 0 if utime is None else utime, policy.model_id).encode()
+        if utime is None:
+            data = stamp_utime(data, time.monotonic_ns() // 1000)
         lc.publish(f"TAO_CHUNK_{name}", data)
         latency.append(time.monotonic() - t_rx)
         cpu.append(time.thread_time() - c0)
@@ -222,7 +236,7 @@ def serve(policy: Policy, arm: int, url: str = LCM_URL, realtime: bool = False, 
                                   f"{stale_s * 1e3:.0f} ms)" + (f"; last rejected: {last_reject[0]}"
                                                                   if last_reject[0] else ""))
                     else:
-                        publish(s, time.monotonic_ns() // 1000, t_rx)
+                        publish(s, None, t_rx)
     except KeyboardInterrupt:
         pass
     lat = percentiles_ms(latency)
