@@ -9,6 +9,7 @@ writes fuzz/corpus/<target>/seed-* (committed; `make fuzz-merge` adds what campa
   config      config/default.toml
   scene       every shipped scene (sim_ode/scenes, tools/hil_scenes)
   lcm_chunk   tao_chunk_t messages (lcm-gen's Python encoder) of 1, 16 and 64 frames
+  lcm_operator  tao_operator_t messages: CLEAR_FAULT, REZERO, both, an unknown bit, the longest `who`
 """
 from __future__ import annotations
 
@@ -101,6 +102,16 @@ def chunk_seeds() -> None:
         write("lcm_chunk", f"k{k}", m.encode())
 
 
+def operator_seeds() -> None:
+    from tao import operator_t
+
+    for name, cmd, who in (("clear", 4, "operator"), ("rezero", 2, "tests"), ("both", 6, "x"),
+                           ("unknown-bit", 8, "x"), ("long-who", 4, "w" * 63)):
+        m = operator_t()
+        m.utime, m.seq, m.arm, m.command, m.who = 1_000_000, 7, 0, cmd, who
+        write("lcm_operator", name, m.encode())
+
+
 def main() -> None:
     for t in ("config", "scene"):
         os.makedirs(os.path.join(CORPUS, t), exist_ok=True)
@@ -108,6 +119,7 @@ def main() -> None:
     weight_seeds()
     text_seeds()
     chunk_seeds()
+    operator_seeds()
 
 
 if __name__ == "__main__":

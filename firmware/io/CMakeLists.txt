@@ -2,7 +2,8 @@
 # the real-time clock, the record log, CAN (through can_proto) — and the firmware binary tao_firmware.
 find_package(Threads REQUIRED)
 
-add_library(tao_io STATIC src/io_chunk.c src/io_chunk_lcm.c src/io_rt.c src/io_lcm.c src/io_replay_read.c)
+add_library(tao_io STATIC src/io_chunk.c src/io_chunk_lcm.c src/io_rt.c src/io_lcm.c src/io_replay_read.c
+                           src/io_operator.c)
 target_include_directories(tao_io PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 # the chunk the io thread receives is the core's own struct, checked by the core's own function (refproc)
 target_link_libraries(tao_io PUBLIC tao_core tao_lcmtypes Threads::Threads m)
@@ -21,7 +22,7 @@ if(have_all_deps AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/../main.c)
   execute_process(COMMAND git describe --always --dirty WORKING_DIRECTORY ${CMAKE_SOURCE_DIR}
                   OUTPUT_VARIABLE tao_git OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
   add_library(tao_io_bus STATIC src/io_bus.c src/io_fw.c src/io_cycle.c src/io_drivers.c src/io_publish.c
-                                 src/io_config.c src/io_replay_fields.c)
+                                 src/io_reports.c src/io_config.c src/io_replay_fields.c)
   target_link_libraries(tao_io_bus PUBLIC tao_io tao_core tao_config tao_can tao_kin)
   target_compile_definitions(tao_io_bus PRIVATE TAO_FIRMWARE_VERSION="${tao_git}")
   tao_firmware_warnings(tao_io_bus)

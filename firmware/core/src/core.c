@@ -143,6 +143,27 @@ static void count_faults(tao_core_t *core, uint32_t faults) {
     if (faults & (1u << i)) core->fault_count[i]++;
 }
 
+/* The counters into the output: the first TAO_FAULT_COUNT_CORE where older records have them, the rest appended. */
+static void copy_fault_counts(const tao_core_t *core, tao_core_output_t *out) {
+  memcpy(out->fault_count, core->fault_count, sizeof(out->fault_count));
+  memcpy(out->fault_count_bus, core->fault_count + TAO_FAULT_COUNT_CORE, sizeof(out->fault_count_bus));
+}
+
+/* A measured |qd| above this times the URDF velocity limit is JOINT_RANGE: q_cmd never asks for more than qd_max
+ * (<= the URDF limit), so a joint that fast is not following the command (a loose or runaway joint, or a bad
+ * encoder); the 25 % leave room for the tracking overshoot of a position servo. */
+static const double kQdMeasFactor = 1.25;
+
+/* The robot's report (tao_robot_t) -> fault bits (safety.h). DISABLED is no fault: it clears ENABLE. */
+static uint32_t robot_faults(uint32_t robot) {
+  uint32_t f = 0;
+  if (robot & TAO_ROBOT_ESTOP) f |= TAO_FAULT_ROBOT_ESTOP;
+  if (robot & (TAO_ROBOT_FAULT | ~TAO_ROBOT_ALL)) f |= TAO_FAULT_ROBOT_FAULT;
+  if (robot & TAO_ROBOT_FT_FAULT) f |= TAO_FAULT_FT_SENSOR;
+  if (robot & TAO_ROBOT_LINK_LOST) f |= TAO_FAULT_ROBOT_LINK;
+  return f;
+}
+
 /* Step 1's verdict on the inputs of a cycle. */
 typedef struct {
   int time_ok;  /* t_us and the cycle index increase */
@@ -177,7 +198,8 @@ static uint32_t check_inputs(tao_core_t *core, const tao_core_input_t *in, input
     } else {
       for (int j = 0; j < TAO_KIN_NJ; ++j)
         if (in->joints.q[j] < sp->q_min[j] - sp->q_meas_margin ||
-            in->joints.q[j] > sp->q_max[j] + sp->q_meas_margin) {
+            in->joints.q[j] > sp->q_max[j] + sp->q_meas_margin ||
+            fabs(in->joints.qd[j]) > kQdMeasFactor * core->chain.joint[j].velocity) {
           faults |= TAO_FAULT_JOINT_RANGE;
           joints_ok = 0;
         }
@@ -185,6 +207,7 @@ static uint32_t check_inputs(tao_core_t *core, const tao_core_input_t *in, input
   }
   const int wrench_ok = all_finite(in->wrench_raw, 6);
   if (!wrench_ok) faults |= TAO_FAULT_WRENCH_NONFINITE;
+  faults |= robot_faults(in->robot);
   if (time_ok) {
     core->have_cycle = 1;
     core->last_cycle = in->cycle;
@@ -293,7 +316,8 @@ static uint32_t request_rezero(tao_core_t *core) {
 /* The mode machine (safety.c) on this cycle's evidence; HOLD -> RUN starts the reference from where the arm
  * stands, with a minimum-jerk transition onto the chunk. Returns the fault bits the machine raises. */
 static uint32_t update_mode(tao_core_t *core, const tao_core_input_t *in, uint32_t faults, int chunk_fresh) {
-  const tao_mode_event_t ev = {.faults = faults, .enable = (in->commands & TAO_CMD_ENABLE) != 0,
+  const int enable = (in->commands & TAO_CMD_ENABLE) && !(in->robot & TAO_ROBOT_DISABLED);
+  const tao_mode_event_t ev = {.faults = faults, .enable = enable,
                                .clear_fault = (in->commands & TAO_CMD_CLEAR_FAULT) != 0, .chunk_fresh = chunk_fresh,
                                .can_resume = core->ref.ref.poly_valid, .qd_cmd = core->qd_cmd};
   const int32_t before = core->modes.mode;
@@ -373,10 +397,25 @@ static void decelerate_and_hold(tao_core_t *core, double q_new[TAO_KIN_NJ]) {
   }
 }
 
+/* FAULT with a robot stop latched: the robot holds the arm, the command follows where it is (clamped to the
+ * command limits, at rest); the reference becomes that hold. Only with valid joints: else the last command holds.
+ * Returns 1 when q_new follows the measured q. */
+static int follow_measured(tao_core_t *core, const tao_core_input_t *in, int joints_ok, double q_new[TAO_KIN_NJ]) {
+  const tao_safety_params_t *sp = &core->p.safety;
+  if (core->modes.mode != TAO_MODE_FAULT || !(core->modes.faults_latched & TAO_FAULTS_ROBOT_STOPPED)) return 0;
+  for (int j = 0; j < TAO_KIN_NJ; ++j) {
+    const double q = joints_ok ? in->joints.q[j] : core->q_cmd[j];
+    q_new[j] = q < sp->q_min[j] ? sp->q_min[j] : (q > sp->q_max[j] ? sp->q_max[j] : q);
+  }
+  tao_refproc_hold(&core->ref, q_new);
+  tao_gate_reset(&core->gate);
+  return 1;
+}
+
 /* The output of a cycle past INIT: the command and its state, then the telemetry of the stages. */
 static void assemble_output(tao_core_t *core, uint32_t faults, uint32_t limits, const double q_pos[TAO_KIN_NJ],
                             const double qd_pos[TAO_KIN_NJ], const double wrench_d[6], double chunk_age_s,
-                            tao_core_output_t *out) {
+                            uint32_t robot, int32_t robot_stopped, tao_core_output_t *out) {
   memcpy(out->q_cmd, core->q_cmd, sizeof(out->q_cmd));
   memcpy(out->qd_cmd, core->qd_cmd, sizeof(out->qd_cmd));
   out->mode = core->modes.mode;
@@ -387,7 +426,9 @@ static void assemble_output(tao_core_t *core, uint32_t faults, uint32_t limits, 
   out->gate = core->gate.g;
   out->blending = core->gate.blending;
   out->blend_s = core->gate.s;
-  memcpy(out->fault_count, core->fault_count, sizeof(out->fault_count));
+  copy_fault_counts(core, out);
+  out->robot = robot;
+  out->robot_stopped = robot_stopped;
   tao_core_telemetry_t *tel = &out->tel;
   memcpy(tel->q_pos, q_pos, sizeof(tel->q_pos));
   memcpy(tel->qd_pos, qd_pos, sizeof(tel->qd_pos));
@@ -422,11 +463,13 @@ int tao_core_step(tao_core_t *core, const tao_core_input_t *in, tao_core_output_
 
   /* INIT: nothing is commanded before the first valid sample */
   if (core->modes.mode == TAO_MODE_INIT) {
-    if (!tao_mode_leave_init(&core->modes, v.input_ok && in->feedback_fresh)) {
+    /* ... and not while the robot reports a stop or a fault: INIT sends DISABLED, which is how it resets */
+    if (!tao_mode_leave_init(&core->modes, v.input_ok && in->feedback_fresh && !(faults & TAO_FAULTS_FATAL))) {
       count_faults(core, faults);
       out->faults = faults;
       out->mode = TAO_MODE_INIT;
-      memcpy(out->fault_count, core->fault_count, sizeof(out->fault_count));
+      out->robot = in->robot;
+      copy_fault_counts(core, out);
       return out->mode;
     }
     start_at_measured_pose(core, in);
@@ -449,18 +492,19 @@ int tao_core_step(tao_core_t *core, const tao_core_input_t *in, tao_core_output_
   double q_pos[TAO_KIN_NJ], qd_pos[TAO_KIN_NJ], wrench_d[6], q_new[TAO_KIN_NJ];
   tao_refproc_eval(&core->ref, in->t_us, q_pos, qd_pos, wrench_d);
   uint32_t limits = 0;
+  int32_t stopped = 0;
   if (core->modes.mode == TAO_MODE_RUN && v.input_ok)
     limits = run_law(core, q_pos, qd_pos, wrench_d, q_new, &faults, out);
-  else
+  else if (!(stopped = follow_measured(core, in, v.q_ok, q_new)))
     decelerate_and_hold(core, q_new);
   for (int j = 0; j < TAO_KIN_NJ; ++j) {
-    core->qd_cmd[j] = (q_new[j] - core->q_cmd[j]) / core->p.dt;
+    core->qd_cmd[j] = stopped ? 0.0 : (q_new[j] - core->q_cmd[j]) / core->p.dt; /* a followed arm is at rest */
     core->q_cmd[j] = q_new[j];
   }
   core->T_cmd_valid = 0;
 
   /* The output */
   count_faults(core, faults);
-  assemble_output(core, faults, limits, q_pos, qd_pos, wrench_d, chunk_age, out);
+  assemble_output(core, faults, limits, q_pos, qd_pos, wrench_d, chunk_age, in->robot, stopped, out);
   return out->mode;
 }

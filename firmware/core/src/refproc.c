@@ -153,23 +153,45 @@ void tao_refproc_set_limits(tao_refproc_state_t *s, const double qd_max[TAO_KIN_
   memcpy(s->qdd_max, qdd_max, sizeof(s->qdd_max));
 }
 
+/* The largest |velocity| and |acceleration| of the quintic c over [0, T], sampled at kPeakSamples + 1 points
+ * (tau = t/T): the quintic's own peaks, not a bound on a jump (a transition onto a fast chunk carries the chunk's
+ * motion, which a bound of the jump alone mistook for a jump and stretched). */
+enum { kPeakSamples = 32 };
+static void quintic_peaks(const double c[6], double T, double *v_peak, double *a_peak) {
+  double vm = 0.0, am = 0.0;
+  for (int i = 0; i <= kPeakSamples; ++i) {
+    double y, dy, ddy;
+    horner(c, 5, (double)i / kPeakSamples, &y, &dy, &ddy);
+    vm = fmax(vm, fabs(dy));
+    am = fmax(am, fabs(ddy));
+  }
+  *v_peak = vm / T;
+  *a_peak = am / (T * T);
+}
+
 static void start_transition(tao_refproc_state_t *s, double t0, const double p0[TAO_KIN_NJ],
                              const double v0[TAO_KIN_NJ], const double a0[TAO_KIN_NJ]) {
   tao_refproc_joint_ref_t *r = &s->ref;
   double T = s->p.transition_time;
   double p1[TAO_KIN_NJ], v1[TAO_KIN_NJ], a1[TAO_KIN_NJ];
-  /* A minimum-jerk jump d over T peaks at 1.875 d/T and 5.774 d/T^2: stretch T (10 % margin) until the jump,
-   * counted with what the start velocity adds over T, fits the limits; the target moves with T, so iterate. */
-  for (int it = 0; it < 3; ++it) {
+  /* Stretch T only when the transition itself would break the limits: its peaks (sampled; 5 % margin for what
+   * falls between samples) above qd_max / qdd_max, or above the larger of its two end states' where those are
+   * already beyond them (a limit the chunk breaks is the limiter's, not the transition's). Peaks fall as T grows
+   * (v ~ 1/T, a ~ 1/T^2 for the jump part); the target moves with T, so iterate. */
+  for (int it = 0; it < 4; ++it) {
     poly_eval(r, t0 + T, p1, v1, a1);
-    double T_need = T;
+    double stretch = 1.0;
     for (int j = 0; j < TAO_KIN_NJ; ++j) {
-      const double d = fabs(p1[j] - p0[j]) + fabs(v0[j] - v1[j]) * T;
-      if (s->qd_max[j] > 0.0) T_need = fmax(T_need, 1.1 * 1.875 * d / s->qd_max[j]);
-      if (s->qdd_max[j] > 0.0) T_need = fmax(T_need, 1.1 * sqrt(5.774 * d / s->qdd_max[j]));
+      double c[6], vp, ap;
+      tao_quintic_coef(p0[j], v0[j], a0[j], p1[j], v1[j], a1[j], T, c);
+      quintic_peaks(c, T, &vp, &ap);
+      const double v_lim = fmax(s->qd_max[j], fmax(fabs(v0[j]), fabs(v1[j])));
+      const double a_lim = fmax(s->qdd_max[j], fmax(fabs(a0[j]), fabs(a1[j])));
+      if (s->qd_max[j] > 0.0 && 1.05 * vp > v_lim) stretch = fmax(stretch, 1.05 * vp / v_lim);
+      if (s->qdd_max[j] > 0.0 && 1.05 * ap > a_lim) stretch = fmax(stretch, sqrt(1.05 * ap / a_lim));
     }
-    if (T_need <= T) break;
-    T = fmin(T_need, 10.0);
+    if (stretch <= 1.0) break;
+    T = fmin(T * fmax(stretch, 1.1), 10.0);
   }
   poly_eval(r, t0 + T, p1, v1, a1);
   s->last_transition_T = T;

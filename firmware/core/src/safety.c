@@ -8,6 +8,7 @@ static const char *const kFaultNames[TAO_FAULT_COUNT] = {
     "JOINT_NONFINITE", "JOINT_SIZE",   "JOINT_RANGE",  "WRENCH_NONFINITE", "WRENCH_LIMIT",
     "TIME",            "FEEDBACK_LOST", "KINEMATICS",  "CHUNK_INVALID",    "CHUNK_ORDER",
     "CHUNK_LATE",      "CHUNK_STALE",  "REZERO_REJECTED", "CYCLE_SKIPPED", "COMMAND_INVALID",
+    "ROBOT_ESTOP",     "ROBOT_FAULT",  "FT_SENSOR",    "ROBOT_LINK",
 };
 
 const char *tao_fault_name(uint32_t bit) {

@@ -23,6 +23,7 @@ struct Harness {
   PlaneWorld world;
   tao_core_output_t out{};
   std::vector<tao_core_output_t> log;
+  bool frozen = false;  // the robot has stopped the arm: the world no longer follows the command
   explicit Harness(const tao_core_params_t &params) : p(params), world(params) {
     char msg[256];
     EXPECT_EQ(tao_core_init(&core, &p, msg, sizeof(msg)), 0) << msg;
@@ -33,7 +34,10 @@ struct Harness {
     world.Input(&in, chunk, cmds);
     if (corrupt) corrupt(&in);
     tao_core_step(&core, &in, &out);
+    double q_held[kNJ];
+    std::memcpy(q_held, world.q, sizeof q_held);
     world.Apply(out);
+    if (frozen) std::memcpy(world.q, q_held, sizeof q_held);
     log.push_back(out);
     return out;
   }
@@ -253,7 +257,21 @@ std::vector<SafetyCase> Cases() {
        TAO_FAULT_FEEDBACK_LOST, 20, false, TAO_CMD_ENABLE},
       {"chunk_stale", nullptr, TAO_MODE_HOLD, TAO_FAULT_CHUNK_STALE, -1, true, TAO_CMD_ENABLE},
       {"disabled", nullptr, TAO_MODE_HOLD, 0, 0, false, 0},
+      {"joint_too_fast", [](tao_core_input_t *in) { in->joints.qd[4] = 7.9; }, TAO_MODE_FAULT, TAO_FAULT_JOINT_RANGE,
+       0, false, TAO_CMD_ENABLE},
+      {"robot_ft_fault", [](tao_core_input_t *in) { in->robot = TAO_ROBOT_FT_FAULT; }, TAO_MODE_FAULT,
+       TAO_FAULT_FT_SENSOR, 0, false, TAO_CMD_ENABLE},
+      {"robot_link_lost", [](tao_core_input_t *in) { in->robot = TAO_ROBOT_LINK_LOST; }, TAO_MODE_FAULT,
+       TAO_FAULT_ROBOT_LINK, 0, false, TAO_CMD_ENABLE},
+      {"robot_disabled", [](tao_core_input_t *in) { in->robot = TAO_ROBOT_DISABLED; }, TAO_MODE_HOLD, 0, 0, false,
+       TAO_CMD_ENABLE},
   };
+}
+
+// A fault bit's counter, wherever the output keeps it (fault_count, or fault_count_bus for the robot's).
+uint32_t FaultCount(const tao_core_output_t &out, uint32_t bit) {
+  const int i = __builtin_ctz(bit);
+  return i < TAO_FAULT_COUNT_CORE ? out.fault_count[i] : out.fault_count_bus[i - TAO_FAULT_COUNT_CORE];
 }
 
 TEST_P(CoreSafety, EachSafetyPathEntersItsModeWithinOneCycleAndQcmdStaysWithinLimits) {
@@ -290,14 +308,14 @@ TEST_P(CoreSafety, EachSafetyPathEntersItsModeWithinOneCycleAndQcmdStaysWithinLi
   EXPECT_LE(std::abs(entered - expect_at), 1) << sc.name << " entered at " << entered << " expected " << expect_at;
   EXPECT_EQ(h.out.mode, sc.expected_mode) << sc.name;
   if (sc.expected_fault) {
-    EXPECT_GT(h.out.fault_count[__builtin_ctz(sc.expected_fault)], 0u);
+    EXPECT_GT(FaultCount(h.out, sc.expected_fault), 0u);
   }
   // the command decelerated and holds: never a jump, never beyond limits, at standstill in the end
   ExpectCommandWithinLimits(h.p, h.log, fault_at - 2);
   for (int j = 0; j < kNJ; ++j) EXPECT_EQ(h.out.qd_cmd[j], 0.0) << sc.name;
 }
 
-INSTANTIATE_TEST_SUITE_P(Paths, CoreSafety, ::testing::Range(0, 10),
+INSTANTIATE_TEST_SUITE_P(Paths, CoreSafety, ::testing::Range(0, static_cast<int>(Cases().size())),
                          [](const ::testing::TestParamInfo<int> &i) { return std::string(Cases()[static_cast<size_t>(i.param)].name); });
 
 TEST(CoreCycle, InvalidChunksAreRejectedCountedAndNeverReachQcmd) {
@@ -370,6 +388,87 @@ TEST(CoreCycle, ClearFaultOnlyWhenTheCauseIsGoneAndThenToHold) {
   h.Step(nullptr, TAO_CMD_CLEAR_FAULT | TAO_CMD_ENABLE);
   EXPECT_EQ(h.out.mode, TAO_MODE_HOLD);
   EXPECT_EQ(h.out.faults_latched, 0u);
+}
+
+// The robot stops the arm itself (e-stop, servo fault: tao_robot_t): FAULT on the very cycle, q_cmd follows the
+// frozen arm exactly (never more than 0 rad away: it is the measured q, at rest) through the stop and after the
+// release, and an operator's CLEAR_FAULT resumes from there with every limit kept: no jump on release.
+class CoreRobotStop : public ::testing::TestWithParam<uint32_t> {};
+
+TEST_P(CoreRobotStop, TheCommandFollowsTheFrozenArmAndResumesWithoutAJump) {
+  const uint32_t robot = GetParam();
+  Harness h(DefaultParams(TAO_ARM_RIGHT));
+  h.Boot();
+  int seq = 1;
+  auto run = [&](int cycles, uint32_t cmds, const std::function<void(tao_core_input_t *)> &corrupt) {
+    for (int k = 0; k < cycles; ++k) {
+      tao_core_chunk_t c = RampChunk(seq, h.world.t_us);
+      const bool send = k % 200 == 0;
+      if (send) ++seq;
+      h.Step(send ? &c : nullptr, cmds, corrupt);
+    }
+  };
+  run(600, TAO_CMD_ENABLE, nullptr);
+  ASSERT_EQ(h.out.mode, TAO_MODE_RUN);
+  // The arm is moving when the robot stops it where it is; the world keeps it there from now on.
+  double qd_before = 0.0;
+  for (int j = 0; j < kNJ; ++j) qd_before = std::max(qd_before, std::fabs(h.out.qd_cmd[j]));
+  ASSERT_GT(qd_before, 0.05);
+  h.frozen = true;
+  double q_frozen[kNJ];
+  std::memcpy(q_frozen, h.world.q, sizeof q_frozen);
+  auto report = [robot](tao_core_input_t *in) { in->robot = robot; };
+  h.Step(nullptr, TAO_CMD_ENABLE, report);
+  EXPECT_EQ(h.out.mode, TAO_MODE_FAULT);
+  const uint32_t fault = robot == TAO_ROBOT_ESTOP ? TAO_FAULT_ROBOT_ESTOP : TAO_FAULT_ROBOT_FAULT;
+  EXPECT_TRUE(h.out.faults & fault);
+  EXPECT_EQ(h.out.robot, robot);
+  run(200, TAO_CMD_ENABLE | TAO_CMD_CLEAR_FAULT, report);  // a clear while the robot still reports it: refused
+  EXPECT_EQ(h.out.mode, TAO_MODE_FAULT);
+  EXPECT_EQ(FaultCount(h.out, fault), 201u);
+  run(100, TAO_CMD_ENABLE, nullptr);  // released: still FAULT until the operator clears
+  EXPECT_EQ(h.out.mode, TAO_MODE_FAULT);
+  const size_t stop_at = h.log.size() - 301;
+  for (size_t k = stop_at; k < h.log.size(); ++k) {
+    ASSERT_EQ(h.log[k].robot_stopped, 1) << k;
+    for (int j = 0; j < kNJ; ++j) {
+      ASSERT_EQ(h.log[k].q_cmd[j], q_frozen[j]) << "cycle " << k << " joint " << j;
+      ASSERT_EQ(h.log[k].qd_cmd[j], 0.0);
+    }
+  }
+  // The operator clears; the arm runs on from where it stands (the world follows the command again).
+  h.frozen = false;
+  const size_t resume_at = h.log.size();
+  h.Step(nullptr, TAO_CMD_ENABLE | TAO_CMD_CLEAR_FAULT);
+  EXPECT_NE(h.out.mode, TAO_MODE_FAULT);  // HOLD, and RUN on the same cycle when a fresh chunk is there
+  EXPECT_EQ(h.out.faults_latched, 0u);
+  run(600, TAO_CMD_ENABLE, nullptr);
+  EXPECT_EQ(h.out.mode, TAO_MODE_RUN);
+  // from the frozen pose at rest, every step within the limiter's bounds: no jump
+  ExpectCommandWithinLimits(h.p, h.log, resume_at);
+}
+
+INSTANTIATE_TEST_SUITE_P(Reports, CoreRobotStop, ::testing::Values(TAO_ROBOT_ESTOP, TAO_ROBOT_FAULT),
+                         [](const ::testing::TestParamInfo<uint32_t> &i) {
+                           return std::string(i.param == TAO_ROBOT_ESTOP ? "estop" : "servo_fault");
+                         });
+
+// The robot's report gates the start: INIT is not left while it reports a stop or a fault (INIT sends DISABLED,
+// which is how a robot resets), and an unknown report bit is a fault, never ignored.
+TEST(CoreCycle, TheRobotsReportGatesTheStartAndUnknownBitsAreFaults) {
+  Harness h(DefaultParams(TAO_ARM_RIGHT));
+  for (uint32_t r : {(uint32_t)TAO_ROBOT_ESTOP, (uint32_t)TAO_ROBOT_FAULT, (uint32_t)TAO_ROBOT_FT_FAULT,
+                     (uint32_t)TAO_ROBOT_LINK_LOST}) {
+    h.Step(nullptr, 0, [r](tao_core_input_t *in) { in->robot = r; });
+    EXPECT_EQ(h.out.mode, TAO_MODE_INIT) << r;
+  }
+  h.Step(nullptr, 0, [](tao_core_input_t *in) { in->robot = TAO_ROBOT_DISABLED; });  // INIT itself disables
+  EXPECT_EQ(h.out.mode, TAO_MODE_HOLD);
+  h.Step(nullptr, 0, [](tao_core_input_t *in) { in->robot = 1u << 9; });
+  EXPECT_EQ(h.out.mode, TAO_MODE_FAULT);
+  EXPECT_TRUE(h.out.faults & TAO_FAULT_ROBOT_FAULT);
+  char buf[128];
+  EXPECT_STREQ(tao_fault_string(h.out.faults_latched, buf, sizeof buf), "ROBOT_FAULT");
 }
 
 TEST(CoreCycle, InvalidParametersAreNamedWithTheirRange) {

@@ -265,4 +265,85 @@ TEST(RefProc, QuinticTransitionMeetsBothEndStates) {
   EXPECT_NEAR(at(1, 2), -1.0, 1e-10);
 }
 
+// Fast, legal chunk streams are followed, not stretched (issue 13): chunks every 200 ms of 30 frames at 30 Hz,
+// observed 50 ms before they arrive, sampling sines within the config's limits (2 rad/s, 20 rad/s^2). Once the start
+// from rest has caught up (third chunk), the reference stays within `tol` of the motion the chunks sample:
+//   0.5 rad at 0.5 Hz (1.57 rad/s, the issue's case; before: 0.27 rad off): 3 mrad, no transition stretched;
+//   0.3 rad at 1 Hz (1.88 rad/s, 11.8 rad/s^2): 6 mrad, transitions at most 1.5 x transition_time (the degree-5 fit
+//   of one full period leaves state jumps between chunks that use up the 6 % of velocity headroom).
+// Faster content (two periods of a sine in one 1 s chunk) is beyond what a degree-5 fit of the chunk represents.
+TEST(RefProc, FastLegalSinesAreFollowedWithoutStretchingTheTransitions) {
+  struct Case { double amp, hz, tol, T_factor; };
+  for (const Case cs : {Case{0.5, 0.5, 3e-3, 1.0}, Case{0.3, 1.0, 6e-3, 1.5}}) {
+    tao_refproc_state_t s;
+    const tao_refproc_params_t p = Params();
+    ASSERT_EQ(tao_refproc_init(&s, &p, 0.001), 0);
+    double qd_max[kNJ], qdd_max[kNJ];
+    for (int j = 0; j < kNJ; ++j) {
+      qd_max[j] = 2.0;
+      qdd_max[j] = 20.0;
+    }
+    tao_refproc_set_limits(&s, qd_max, qdd_max);
+    const Limits lim;
+    const double w = 2 * kPi * cs.hz;
+    ASSERT_LE(cs.amp * w, 1.9);
+    ASSERT_LE(cs.amp * w * w, 12.0);
+    auto motion = [&](int j, double t) { return cs.amp * std::sin(w * t + 0.4 * j); };
+    double q0[kNJ];
+    for (int j = 0; j < kNJ; ++j) q0[j] = motion(j, 0.05);
+    tao_refproc_hold(&s, q0);
+    double err_max = 0.0, T_max = 0.0;
+    for (int64_t t = 50000; t < 4000000; t += kDtUs) {
+      if ((t - 50000) % 200000 == 0) {
+        const int64_t n = (t - 50000) / 200000;
+        tao_core_chunk_t c = MakeChunk(n + 1, t - 50000, 30, motion, 0.0);
+        ASSERT_EQ(tao_refproc_offer(&s, &c, t, lim.lo, lim.hi), TAO_REFPROC_ACCEPTED) << t;
+        if (n == 0) {
+          ASSERT_EQ(tao_refproc_resume(&s, t), 0);
+        }
+        if (n >= 3) T_max = std::max(T_max, s.last_transition_T);  // from rest, and the catch-up after it: may stretch
+      }
+      double q[kNJ], qd[kNJ], f[6];
+      tao_refproc_eval(&s, t, q, qd, f);
+      if (t < 650000) continue;  // from rest at 50 ms, caught up by the third chunk
+      for (int j = 0; j < kNJ; ++j) err_max = std::max(err_max, std::fabs(q[j] - motion(j, t * 1e-6)));
+    }
+    EXPECT_LE(err_max, cs.tol) << cs.amp << " rad at " << cs.hz << " Hz";
+    EXPECT_LE(T_max, cs.T_factor * p.transition_time) << "transitions stretched at " << cs.hz << " Hz";
+  }
+}
+
+// A jump the limits cannot take in transition_time is stretched until they can: a chunk 0.6 rad away from the
+// hold needs 1.875 * 0.6 / 2 = 0.56 s at qd_max = 2 rad/s; the reference then never exceeds qd_max or qdd_max.
+TEST(RefProc, AJumpBeyondTheLimitsIsStretchedUntilItFits) {
+  tao_refproc_state_t s;
+  const tao_refproc_params_t p = Params();
+  ASSERT_EQ(tao_refproc_init(&s, &p, 0.001), 0);
+  double qd_max[kNJ], qdd_max[kNJ], q0[kNJ] = {0};
+  for (int j = 0; j < kNJ; ++j) {
+    qd_max[j] = 2.0;
+    qdd_max[j] = 20.0;
+  }
+  tao_refproc_set_limits(&s, qd_max, qdd_max);
+  tao_refproc_hold(&s, q0);
+  const Limits lim;
+  tao_core_chunk_t c = MakeChunk(1, 0, 60, [](int j, double) { return j == 3 ? 0.6 : 0.0; }, 0.0);
+  ASSERT_EQ(tao_refproc_offer(&s, &c, 0, lim.lo, lim.hi), TAO_REFPROC_ACCEPTED);
+  ASSERT_EQ(tao_refproc_resume(&s, 0), 0);
+  EXPECT_GE(s.last_transition_T, 1.875 * 0.6 / 2.0);
+  double v_max = 0, a_max = 0, qd_prev = 0;
+  for (int64_t t = 0; t < 1500000; t += kDtUs) {
+    double q[kNJ], qd[kNJ], f[6];
+    tao_refproc_eval(&s, t, q, qd, f);
+    v_max = std::max(v_max, std::fabs(qd[3]));
+    a_max = std::max(a_max, std::fabs(qd[3] - qd_prev) / 1e-3);
+    qd_prev = qd[3];
+    if (t == 1499000) {
+      EXPECT_NEAR(q[3], 0.6, 1e-9);
+    }
+  }
+  EXPECT_LE(v_max, 2.0);
+  EXPECT_LE(a_max, 20.0 * 1.1);  // 10 %: the Hermite interpolation between the 267 Hz grid samples
+}
+
 }  // namespace

@@ -1,16 +1,8 @@
 /* One cycle of the firmware, for every arm in core order (see tao/io_loop.h and io_fw.h). */
+#include <stdio.h>
 #include <string.h>
 
 #include "io_fw.h"
-
-uint8_t fw_can_mode(int32_t core_mode) {
-  switch (core_mode) {
-    case TAO_MODE_RUN: return TAO_CAN_MODE_POSITION;
-    case TAO_MODE_HOLD: return TAO_CAN_MODE_POSITION; /* q_cmd holds; the arm tracks it */
-    case TAO_MODE_FAULT: return TAO_CAN_MODE_HOLD;    /* the robot holds where it is told */
-    default: return TAO_CAN_MODE_DISABLED;            /* INIT: q_cmd not valid yet */
-  }
-}
 
 void fw_input_from_rec(const io_rec_input_t *r, int64_t t_us, const tao_core_chunk_t *chunk, tao_core_input_t *in) {
   memset(in, 0, sizeof *in);
@@ -23,12 +15,14 @@ void fw_input_from_rec(const io_rec_input_t *r, int64_t t_us, const tao_core_chu
   memcpy(in->wrench_raw, r->wrench_raw, sizeof in->wrench_raw);
   in->feedback_fresh = r->feedback_fresh;
   in->commands = (uint32_t)r->commands;
+  in->robot = fw_robot_from_rec(r->joint_status);
   in->chunk = chunk;
 }
 
 /* The bus's newest feedback as the record keeps it: what enters the core this cycle. */
-static void rec_from_bus(const io_bus_t *b, int64_t cycle, int arm, int fresh, io_rec_input_t *r) {
+static void rec_from_bus(const io_bus_t *b, int64_t cycle, int arm, int fresh, uint32_t robot, io_rec_input_t *r) {
   memset(r, 0, sizeof *r);
+  r->joint_status = (int32_t)robot;
   r->cycle = cycle;
   r->arm = (int8_t)arm;
   r->feedback_fresh = (int8_t)fresh;
@@ -73,8 +67,17 @@ void fw_cycle(fw_t *fw, int64_t cycle, int64_t t_us, const int fresh[IO_NARMS], 
   int want_chunk = 0;
   for (int a = 0; a < fw->opt.narms; ++a) {
     io_rec_input_t rin;
-    rec_from_bus(&fw->bus[a], cycle, fw->opt.arms[a], fresh[a], &rin);
+    rec_from_bus(&fw->bus[a], cycle, fw->opt.arms[a], fresh[a], fw_robot_watch(fw, a, cycle), &rin);
     rin.commands = TAO_CMD_ENABLE;
+    int64_t op_seq = 0;
+    const uint32_t op = io_lcm_operator_take(fw->lcm, a, &op_seq);
+    if (op) { /* an operator's command (validated by the io thread): delivered once, logged */
+      char text[IO_TEXT_MAX];
+      snprintf(text, sizeof text, "operator command%s%s (seq %lld)", op & TAO_CMD_CLEAR_FAULT ? " CLEAR_FAULT" : "",
+               op & TAO_CMD_REZERO ? " REZERO" : "", (long long)op_seq);
+      fw_post_event(fw, t_us, cycle, fw->opt.arms[a], TAO_EVENT_T_KIND_WARN, fw->out[a].mode, fw->out[a].mode, 0, text);
+      rin.commands |= (int32_t)op;
+    }
     if (fw->opt.rezero_at_start && !fw->rezero_done[a] && fresh[a]) {
       rin.commands |= TAO_CMD_REZERO;
       fw->rezero_done[a] = 1;
@@ -90,7 +93,8 @@ void fw_cycle(fw_t *fw, int64_t cycle, int64_t t_us, const int fresh[IO_NARMS], 
     /* The command answers the robot's period: in lockstep that is this cycle; in real time the two clocks are
      * independent and the command carries the cycle of the newest SYNC seen (the state it was computed from). */
     uint32_t cmd_cycle = fw->opt.lockstep ? (uint32_t)cycle : fw->bus[a].sync.cycle;
-    io_bus_send_cmd(&fw->bus[a], cmd_cycle, fw_can_mode(out->mode), q_send);
+    fw_send_reports(fw, a, cycle, &rin, out); /* before the command: the robot knows the state it applies it in */
+    io_bus_send_cmd(&fw->bus[a], cmd_cycle, fw_can_mode(out), q_send);
     fw_post_cycle(fw, a, &rin, out, t_us, step_ns, late_ns, delivered);
     fw_post_mode_events(fw, a, cycle, t_us);
     if (fresh[a]) fw->have_feedback[a] = 1;

@@ -3,6 +3,7 @@
  *   io_cycle.c    one cycle of every arm: bus feedback -> record input -> core -> JOINT_CMD -> publishers
  *   io_drivers.c  the lockstep driver (the robot's SYNC is the clock) and the real-time driver (own deadlines)
  *   io_publish.c  what the loop posts to the io thread: record, telemetry, 30 Hz state, events, io stats
+ *   io_reports.c  the bus as a safety contract: the robot's reports and watchdogs, the firmware's own reports
  * Every function here runs on the loop thread. */
 #ifndef TAO_IO_FW_H
 #define TAO_IO_FW_H
@@ -25,6 +26,12 @@ void fw_post_cycle(fw_t *fw, int a, const io_rec_input_t *rin, const tao_core_ou
 /* The 30 Hz observation of arm a; `request` asks the policy for a chunk (kept for re-sending). Returns request. */
 int fw_post_state(fw_t *fw, int a, const io_rec_input_t *rin, const tao_core_output_t *out, int64_t t_us,
                   int request);
+/* The robot's reports of arm a now (IO_ROBOT_* bits, for rec_input_t.joint_status), its heartbeat watchdog and,
+ * in real time, its SYNC watchdog (both in cycles: IO_HB_TIMEOUT_CYCLES, IO_SYNC_TIMEOUT_CYCLES). */
+uint32_t fw_robot_watch(fw_t *fw, int a, int64_t cycle);
+/* HEARTBEAT_FW, FAULT_FW and ESTOP_FW of arm a after its cycle (when: g1_arm.dbc, can_proto/README.md). */
+void fw_send_reports(fw_t *fw, int a, int64_t cycle, const io_rec_input_t *rin, const tao_core_output_t *out);
+
 /* The io health (TAO_IO_STATS), at 1 Hz and at exit. */
 void fw_post_stats(fw_t *fw, int64_t cycle, int64_t t_us);
 

@@ -14,6 +14,7 @@
 #include <string.h>
 #include <time.h>
 
+#include "tao/io_operator.h"
 #include "tao/io_rt.h"
 #include "tao/io_spsc.h"
 #include "tao_chunk_t.h"
@@ -46,6 +47,12 @@ struct io_lcm {
   int arms[IO_NARMS];
   rx_ctx_t rx_ctx[IO_NARMS];
   lcm_subscription_t *subs[IO_NARMS];
+  /* operator commands in (TAO_OPERATOR_<ARM>): LCM thread ORs accepted bits in, the loop takes them */
+  lcm_subscription_t *op_subs[IO_NARMS];
+  int64_t op_last_seq[IO_NARMS];      /* LCM thread only */
+  _Atomic uint32_t op_bits[IO_NARMS];
+  _Atomic int64_t op_seq[IO_NARMS];   /* seq of the newest accepted */
+  _Atomic int64_t op_ok, op_rej;
   /* chunks in: LCM thread -> loop */
   io_spsc_t chunk_q[IO_NARMS];
   io_chunk_t *chunk_store[IO_NARMS];
@@ -128,6 +135,23 @@ static void on_chunk(const lcm_recv_buf_t *rbuf, const char *channel, void *user
   }
   io_spsc_push_commit(&io->chunk_q[ctx->a]);
   atomic_fetch_add(&io->rx_ok, 1);
+}
+
+static void on_operator(const lcm_recv_buf_t *rbuf, const char *channel, void *user) {
+  (void)channel;
+  rx_ctx_t *ctx = (rx_ctx_t *)user;
+  io_lcm_t *io = ctx->io;
+  io_operator_cmd_t cmd;
+  const io_operator_reason_t r = io_operator_parse(rbuf->data, rbuf->data_size, io->arms[ctx->a],
+                                                   &io->op_last_seq[ctx->a], &cmd);
+  if (r != IO_OP_OK) {
+    atomic_fetch_add(&io->op_rej, 1);
+    fprintf(stderr, "[tao_firmware] operator command on %s rejected: %s\n", channel, io_operator_reason_name(r));
+    return;
+  }
+  atomic_fetch_add(&io->op_ok, 1);
+  atomic_store(&io->op_seq[ctx->a], cmd.seq);
+  atomic_fetch_or(&io->op_bits[ctx->a], cmd.command);
 }
 
 /* ---------------------------------------------------------------------------------------------- publish + log */
@@ -383,6 +407,9 @@ io_lcm_t *io_lcm_start(const io_lcm_config_t *cfg, char *err, size_t errlen) {
     io->rx_ctx[a].io = io;
     io->rx_ctx[a].a = a;
     io->subs[a] = lcm_subscribe(io->lcm, chan, on_chunk, &io->rx_ctx[a]);
+    snprintf(chan, sizeof chan, "TAO_OPERATOR_%s", io_arm_name[io->arms[a]]);
+    io->op_last_seq[a] = INT64_MIN;
+    io->op_subs[a] = lcm_subscribe(io->lcm, chan, on_operator, &io->rx_ctx[a]);
   }
   if (pthread_create(&io->thread, NULL, io_thread, io) != 0) {
     snprintf(err, errlen, "io_lcm: cannot start the io thread");
@@ -403,6 +430,8 @@ void io_lcm_stop(io_lcm_t *io) {
   if (io->lcm) {
     for (int a = 0; a < io->narms; ++a)
       if (io->subs[a]) lcm_unsubscribe(io->lcm, io->subs[a]);
+    for (int a = 0; a < io->narms; ++a)
+      if (io->op_subs[a]) lcm_unsubscribe(io->lcm, io->op_subs[a]);
     lcm_destroy(io->lcm);
   }
   for (int a = 0; a < IO_NARMS; ++a) free(io->chunk_store[a]);
@@ -417,6 +446,12 @@ const io_chunk_t *io_lcm_chunk_peek(io_lcm_t *io, int a) {
   return (const io_chunk_t *)io_spsc_peek(&io->chunk_q[a]);
 }
 void io_lcm_chunk_pop(io_lcm_t *io, int a) { io_spsc_pop_commit(&io->chunk_q[a]); }
+
+uint32_t io_lcm_operator_take(io_lcm_t *io, int a, int64_t *seq) {
+  if (atomic_load_explicit(&io->op_bits[a], memory_order_relaxed) == 0) return 0;
+  *seq = atomic_load(&io->op_seq[a]);
+  return atomic_exchange(&io->op_bits[a], 0u);
+}
 
 /* Lockstep only (wait_when_full): the loop may wait for the io thread, simulated time stands still. */
 static int wait_for_room(io_lcm_t *io, io_spsc_t *q) {

@@ -135,7 +135,8 @@ void fw_post_stats(fw_t *fw, int64_t cycle, int64_t t_us) {
   s->late_max_ns = (int32_t)fw->late.max_ns;
   for (int a = 0; a < fw->opt.narms; ++a) {
     s->can_rx_ok += (int64_t)fw->bus[a].frames_ok;
-    s->can_rx_bad += (int64_t)(fw->bus[a].frames_bad + fw->bus[a].frames_stale);
+    /* every frame not taken: E2E rejects, stale ones, and datagrams/reads that are no frame at all */
+    s->can_rx_bad += (int64_t)(fw->bus[a].frames_bad + fw->bus[a].frames_stale + fw->bus[a].bus.stats.rx_malformed);
     s->can_tx_fail += (int64_t)fw->bus[a].tx_fail;
   }
   s->chunk_retries = fw->chunk_retries;

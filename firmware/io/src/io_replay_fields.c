@@ -22,12 +22,13 @@ static const field_t kFields[] = {
     FLD(cycle, I64, 1), FLD(t_us, I64, 1), FLD(q_cmd, F64, TAO_CORE_NJ), FLD(qd_cmd, F64, TAO_CORE_NJ),
     FLD(mode, I32, 1), FLD(faults, U32, 1), FLD(faults_latched, U32, 1), FLD(limits, U32, 1),
     FLD(wrench_ext, F64, 6), FLD(gate, I32, 1), FLD(blending, I32, 1), FLD(blend_s, F64, 1),
-    FLD(fault_count, U32, TAO_FAULT_COUNT), FLD(tel.q_pos, F64, TAO_CORE_NJ), FLD(tel.qd_pos, F64, TAO_CORE_NJ),
+    FLD(fault_count, U32, TAO_FAULT_COUNT_CORE), FLD(tel.q_pos, F64, TAO_CORE_NJ), FLD(tel.qd_pos, F64, TAO_CORE_NJ),
     FLD(tel.wrench_d, F64, 6), FLD(tel.adm_e, F64, 6), FLD(tel.adm_e_dot, F64, 6), FLD(tel.x_cmd, F64, 6),
     FLD(tel.ik_sigma_min, F64, 1), FLD(tel.ik_lambda, F64, 1), FLD(tel.p_contact, F64, 1),
     FLD(tel.chunk_age_s, F64, 1), FLD(tel.chunk_seq, I64, 1), FLD(tel.frames_skipped, I32, 1),
     FLD(tel.chunk_result, I32, 1), FLD(tel.adm_saturated, U32, 1), FLD(tel.rezero_count, U32, 1),
     FLD(tel.rezero_active, I32, 1), FLD(tel.T_tool.R, F64, 9), FLD(tel.T_tool.p, F64, 3),
+    FLD(fault_count_bus, U32, TAO_FAULT_COUNT_BUS), FLD(robot, U32, 1), FLD(robot_stopped, I32, 1),
 };
 #undef FLD
 

@@ -35,10 +35,18 @@ static int write_temp_config(const char *text, char *path, size_t n) {
  * sizes this binary reads; every other size is refused. */
 #define TAO_OUTPUT_SIZE_E8AA67C (offsetof(tao_core_output_t, tel) + offsetof(tao_core_telemetry_t, T_tool))
 _Static_assert(TAO_OUTPUT_SIZE_E8AA67C == 640, "tao_core_output_t changed before tel.T_tool: old records cannot be read");
+#define TAO_OUTPUT_SIZE_A69F2C8 offsetof(tao_core_output_t, fault_count_bus)
+_Static_assert(TAO_OUTPUT_SIZE_A69F2C8 == 736, "tao_core_output_t changed before fault_count_bus: old records cannot be read");
 static const size_t kOutputSizes[] = {
     TAO_OUTPUT_SIZE_E8AA67C,   /* up to e8aa67c: before tel.T_tool */
+    TAO_OUTPUT_SIZE_A69F2C8,   /* up to a69f2c8: before the robot's faults (fault_count_bus, robot, robot_stopped) */
     sizeof(tao_core_output_t), /* today */
 };
+/* The input is not recorded as bytes (tao.rec_input_t is, and it did not change): its size only tells the core's
+ * generation. 256 = up to a69f2c8, before input.robot (decoded from rec_input_t.joint_status, io_cycle.c). */
+static int input_layout_known(int32_t size) {
+  return size >= 0 && ((size_t)size == sizeof(tao_core_input_t) || size == 256);
+}
 
 static int output_layout_known(int32_t size) {
   for (size_t i = 0; i < sizeof kOutputSizes / sizeof kOutputSizes[0]; ++i)
@@ -61,7 +69,7 @@ int main(int argc, char **argv) {
     fprintf(stderr, "tao_replay: %s\n", err);
     return 1;
   }
-  if (!output_layout_known(meta.output_size) || meta.input_size != (int32_t)sizeof(tao_core_input_t)) {
+  if (!output_layout_known(meta.output_size) || !input_layout_known(meta.input_size)) {
     fprintf(stderr, "tao_replay: the log was recorded by a core with other struct sizes (in %d out %d, here %zu %zu): "
             "replay with the binary of the recording (%s)\n", meta.input_size, meta.output_size,
             sizeof(tao_core_input_t), sizeof(tao_core_output_t), meta.firmware_version);

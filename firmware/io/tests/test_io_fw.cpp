@@ -55,8 +55,35 @@ TEST(IoFw, TheRecordedInputBecomesTheCoreInputFieldForField) {
   EXPECT_EQ(in.chunk, &chunk);
 }
 
-TEST(IoFw, FaultAndInitNeverCommandMotion) {
-  EXPECT_EQ(fw_can_mode(TAO_MODE_INIT), TAO_CAN_MODE_DISABLED);
-  EXPECT_EQ(fw_can_mode(TAO_MODE_FAULT), TAO_CAN_MODE_HOLD);
-  EXPECT_EQ(fw_can_mode(TAO_MODE_RUN), TAO_CAN_MODE_POSITION);
+// CMD_MODE says what the numbers in the frame do: INIT disabled, RUN position; HOLD and FAULT position while q_cmd
+// still decelerates, HOLD once it stands.
+TEST(IoFw, CmdModeMatchesWhatTheCommandDoes) {
+  tao_core_output_t out;
+  std::memset(&out, 0, sizeof out);
+  out.mode = TAO_MODE_INIT;
+  EXPECT_EQ(fw_can_mode(&out), TAO_CAN_MODE_DISABLED);
+  out.mode = TAO_MODE_RUN;
+  EXPECT_EQ(fw_can_mode(&out), TAO_CAN_MODE_POSITION);
+  for (int mode : {TAO_MODE_HOLD, TAO_MODE_FAULT}) {
+    out.mode = mode;
+    out.qd_cmd[3] = 0.0;
+    EXPECT_EQ(fw_can_mode(&out), TAO_CAN_MODE_HOLD);
+    out.qd_cmd[3] = -1e-9;  // still braking
+    EXPECT_EQ(fw_can_mode(&out), TAO_CAN_MODE_POSITION);
+  }
+}
+
+// The robot's reports as recorded (joint_status) -> the core's tao_robot_t: every joint status and report bit,
+// and an unknown bit is a fault, never ignored.
+TEST(IoFw, RobotReportsReachTheCore) {
+  EXPECT_EQ(fw_robot_from_rec(0), 0u);
+  EXPECT_EQ(fw_robot_from_rec(TAO_CAN_JOINT_AT_LIMIT << 12), 0u);
+  EXPECT_EQ(fw_robot_from_rec(TAO_CAN_JOINT_FAULT << 4), (uint32_t)TAO_ROBOT_FAULT);
+  EXPECT_EQ(fw_robot_from_rec(TAO_CAN_JOINT_DISABLED << 0), (uint32_t)TAO_ROBOT_DISABLED);
+  EXPECT_EQ(fw_robot_from_rec((int32_t)IO_ROBOT_ESTOP), (uint32_t)TAO_ROBOT_ESTOP);
+  EXPECT_EQ(fw_robot_from_rec((int32_t)IO_ROBOT_FAULT), (uint32_t)TAO_ROBOT_FAULT);
+  EXPECT_EQ(fw_robot_from_rec((int32_t)IO_ROBOT_FT_FAULT), (uint32_t)TAO_ROBOT_FT_FAULT);
+  EXPECT_EQ(fw_robot_from_rec((int32_t)IO_ROBOT_LINK_LOST), (uint32_t)TAO_ROBOT_LINK_LOST);
+  EXPECT_EQ(fw_robot_from_rec(1 << 14), (uint32_t)TAO_ROBOT_FAULT);
+  EXPECT_EQ(fw_robot_from_rec(1 << 25), (uint32_t)TAO_ROBOT_FAULT);
 }

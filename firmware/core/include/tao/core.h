@@ -9,7 +9,7 @@
  *   -> F_ext -> 3 the chunk offered to refproc (form, limits, order, lateness) -> the mode machine (safety.c)
  *   -> 3 reference q_pos(t), F_d(t) -> RUN: 4 gate g = [p_c >= eta] -> g ? 5 admittance (e), target pose, DLS IK,
  *      q_cmd_prev + dt qd : 6 q_pos (+ w(s) residual after contact) -> 7 limiter -> q_cmd
- *   HOLD / FAULT: 7 decelerate and hold -> the output (step 8, the joint command on the bus, is the caller's).
+ *   HOLD / FAULT: 7 decelerate and hold (FAULT with a robot stop: follow the measured q) -> the output (step 8, the joint command on the bus, is the caller's).
  * The admittance Jacobian and the IK use q_cmd_prev (what the position-controlled arm was told), the F/T
  * sensor orientation uses the measured q (the tool's weight acts on the real arm).
  * Same params and same input sequence -> bit-identical outputs (same binary). Two arms = two tao_core_t.
@@ -73,6 +73,7 @@ typedef struct {
   double wrench_raw[6];           /* raw wrist F/T, sensor frame: force [N] x,y,z, torque [Nm] x,y,z */
   int32_t feedback_fresh;         /* 1 if new, E2E-valid joint and wrench frames arrived for this cycle */
   uint32_t commands;              /* TAO_CMD_* bits */
+  uint32_t robot;                 /* tao_robot_t bits: what the robot reported about itself (safety.h) */
   const tao_core_chunk_t *chunk;  /* a chunk that arrived since the last cycle, or NULL; read during the call only */
 } tao_core_input_t;
 
@@ -113,8 +114,12 @@ typedef struct {
   int32_t gate;                   /* g: 1 = contact (admittance), 0 = position */
   int32_t blending;               /* b_f: 1 while the post-contact residual is removed */
   double blend_s;                 /* s in [0, 1] (1 when no blend runs) */
-  uint32_t fault_count[TAO_FAULT_COUNT]; /* cycles on which each fault bit was raised, since init */
+  uint32_t fault_count[TAO_FAULT_COUNT_CORE]; /* cycles on which each fault bit was raised, since init */
   tao_core_telemetry_t tel;
+  /* Appended last (older records end before this): */
+  uint32_t fault_count_bus[TAO_FAULT_COUNT_BUS]; /* the same for the robot's fault bits (15..18) */
+  uint32_t robot;                 /* echo of input.robot */
+  int32_t robot_stopped;          /* 1 while q_cmd follows the measured q (FAULT with a robot stop latched) */
 } tao_core_output_t;
 
 /* The whole state of one arm's core. A plain value: copy it, put it in static memory, hash it. */

@@ -11,7 +11,8 @@
  * A new chunk does not jump: from the next grid point t0 on, a minimum-jerk (quintic) transition of length
  * transition_time runs from the state (q, qd, qdd) of the reference in execution at t0 to the state of the
  * new polynomial at t0 + T: position, velocity and acceleration are continuous at both ends. T is
- * transition_time, stretched when the jump would break the joint limits (tao_refproc_set_limits).
+ * transition_time, stretched only when the transition's own peak velocity or acceleration would break the joint
+ * limits (tao_refproc_set_limits): a chunk stream that moves fast but within them is followed, not slowed down.
  *
  * Force processor: the desired wrench of a frame k is mapped onto the force timeline by the frame's time
  * (action index k <-> t_obs + k * frame_period), linearly interpolated between frames, sampled on the same
@@ -117,7 +118,8 @@ typedef enum {
 int tao_refproc_init(tao_refproc_state_t *s, const tao_refproc_params_t *p, double dt_s);
 
 /* Joint velocity/acceleration limits [rad/s], [rad/s^2] the minimum-jerk transitions must respect: a transition
- * is stretched beyond transition_time when its jump needs it (peak 1.875 d/T and 5.774 d/T^2 for a jump d). */
+ * is stretched beyond transition_time when its peaks (sampled on the quintic itself, 5 % margin) exceed them, or
+ * exceed its end states' where the chunk itself is beyond them. */
 void tao_refproc_set_limits(tao_refproc_state_t *s, const double qd_max[TAO_KIN_NJ],
                             const double qdd_max[TAO_KIN_NJ]);
 

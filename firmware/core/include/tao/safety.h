@@ -7,8 +7,13 @@
  *   RUN   --ENABLE cleared, or no valid chunk for chunk_stale_s (CHUNK_STALE)-->  HOLD
  *   any   --a fatal fault (TAO_FAULTS_FATAL)-->                                   FAULT
  *   FAULT --CLEAR_FAULT command on a cycle whose inputs raise no fatal fault-->   HOLD (never straight to RUN)
+ *   (a robot that reports DISABLED joints counts as ENABLE cleared; its e-stop, faults, F/T sensor fault and a lost
+ *   link are fatal faults: tao_robot_t)
  * HOLD and FAULT decelerate q_cmd at qdd_max to standstill and hold it (decelerate-and-hold); the reference in
  * execution becomes that hold, so RUN restarts with a minimum-jerk transition from where the arm stands.
+ * FAULT with a robot stop latched (TAO_FAULTS_ROBOT_STOPPED): the robot holds the arm itself, so q_cmd follows the
+ * measured q (clamped to [q_min, q_max], qd_cmd = 0) on every cycle with valid joints: the command is where the
+ * frozen arm is, and no release or reset of the robot can make the arm jump towards an old command.
  * Rejected inputs (NaN/Inf, out of range, wrong sizes, time going backwards) never reach q_cmd: the cycle
  * decelerates from the last valid command instead.
  *
@@ -30,7 +35,8 @@ extern "C" {
 typedef enum {
   TAO_FAULT_JOINT_NONFINITE = 1u << 0,  /* measured q/qd/tau NaN or Inf             (fatal) */
   TAO_FAULT_JOINT_SIZE = 1u << 1,       /* joint state num_joints != 7              (fatal) */
-  TAO_FAULT_JOINT_RANGE = 1u << 2,      /* measured q outside limits + margin, |qd| > limit (fatal) */
+  TAO_FAULT_JOINT_RANGE = 1u << 2,      /* measured q outside limits + margin, or |qd| above 1.25x the URDF
+                                         * velocity limit (the commands stay within qd_max <= it)    (fatal) */
   TAO_FAULT_WRENCH_NONFINITE = 1u << 3, /* raw wrench NaN or Inf                   (fatal) */
   TAO_FAULT_WRENCH_LIMIT = 1u << 4,     /* compensated |f| or |tau| above limit     (fatal) */
   TAO_FAULT_TIME = 1u << 5,             /* t_us not increasing, or cycle not increasing (fatal) */
@@ -43,11 +49,36 @@ typedef enum {
   TAO_FAULT_REZERO_REJECTED = 1u << 12, /* re-zero commanded in contact (or during a blend): ignored */
   TAO_FAULT_CYCLE_SKIPPED = 1u << 13,   /* cycle index jumped by more than 1 (overrun upstream): counted */
   TAO_FAULT_COMMAND_INVALID = 1u << 14, /* unknown command bits: ignored, counted */
+  /* The robot's own reports (input.robot, tao_robot_t below): the bus as a safety contract (can_proto/README.md). */
+  TAO_FAULT_ROBOT_ESTOP = 1u << 15,     /* the robot reports an e-stop (ESTOP_ROBOT active)  (fatal; follow) */
+  TAO_FAULT_ROBOT_FAULT = 1u << 16,     /* the robot reports a fault (FAULT_ROBOT, a STATUS_Jn FAULT, an unknown
+                                         * robot bit)                                      (fatal; follow) */
+  TAO_FAULT_FT_SENSOR = 1u << 17,       /* the wrench frame says sensor fault or not valid  (fatal) */
+  TAO_FAULT_ROBOT_LINK = 1u << 18,      /* the robot's heartbeat (or, in real time, its SYNC) is overdue (fatal) */
 } tao_fault_t;
-#define TAO_FAULT_COUNT 15
+#define TAO_FAULT_COUNT 19      /* fault bits, all counted */
+#define TAO_FAULT_COUNT_CORE 15 /* the first ones, counted in output.fault_count (the layout older records have) */
+#define TAO_FAULT_COUNT_BUS 4   /* the robot's (bits 15..18), counted in output.fault_count_bus */
 #define TAO_FAULTS_FATAL                                                                                 \
   (TAO_FAULT_JOINT_NONFINITE | TAO_FAULT_JOINT_SIZE | TAO_FAULT_JOINT_RANGE | TAO_FAULT_WRENCH_NONFINITE | \
-   TAO_FAULT_WRENCH_LIMIT | TAO_FAULT_TIME | TAO_FAULT_FEEDBACK_LOST | TAO_FAULT_KINEMATICS)
+   TAO_FAULT_WRENCH_LIMIT | TAO_FAULT_TIME | TAO_FAULT_FEEDBACK_LOST | TAO_FAULT_KINEMATICS |             \
+   TAO_FAULT_ROBOT_ESTOP | TAO_FAULT_ROBOT_FAULT | TAO_FAULT_FT_SENSOR | TAO_FAULT_ROBOT_LINK)
+/* Latched faults during which the robot has stopped the arm itself: the command follows the measured q (so the
+ * command is where the arm is, and a release cannot make it jump) instead of decelerating on its own. */
+#define TAO_FAULTS_ROBOT_STOPPED (TAO_FAULT_ROBOT_ESTOP | TAO_FAULT_ROBOT_FAULT)
+
+/* What the robot said about itself this cycle (input.robot), decoded from the bus by the I/O layer (levels: each
+ * holds until the robot reports otherwise). Reactions (the mode machine, core.c): ESTOP, FAULT, FT_FAULT and
+ * LINK_LOST raise the fatal faults above; DISABLED (a servo that does not track) keeps the arm out of RUN, like
+ * ENABLE cleared. An unknown bit is a ROBOT_FAULT. */
+typedef enum {
+  TAO_ROBOT_ESTOP = 1u << 0,     /* ESTOP_ROBOT active */
+  TAO_ROBOT_FAULT = 1u << 1,     /* FAULT_ROBOT with a non-zero active mask, or a STATUS_Jn = FAULT */
+  TAO_ROBOT_DISABLED = 1u << 2,  /* a STATUS_Jn = DISABLED */
+  TAO_ROBOT_FT_FAULT = 1u << 3,  /* the newest WRENCH: FT_STATUS bit 2 (sensor fault) set or bit 0 (valid) clear */
+  TAO_ROBOT_LINK_LOST = 1u << 4, /* the I/O layer's heartbeat or real-time SYNC watchdog expired (counted in cycles) */
+} tao_robot_t;
+#define TAO_ROBOT_ALL 0x1fu
 
 /* Modes (= tao.event_t.MODE_*); the transitions are the table at the top. */
 typedef enum { TAO_MODE_INIT = 0, TAO_MODE_HOLD = 1, TAO_MODE_RUN = 2, TAO_MODE_FAULT = 3 } tao_mode_t;
@@ -64,7 +95,7 @@ typedef struct {
 /* What one cycle brings the mode machine, gathered after the input checks, F/T compensation and the chunk offer. */
 typedef struct {
   uint32_t faults;     /* tao_fault_t bits raised so far this cycle */
-  int32_t enable;      /* the ENABLE command (a level) */
+  int32_t enable;      /* the ENABLE command (a level), cleared while the robot reports DISABLED joints */
   int32_t clear_fault; /* the CLEAR_FAULT command, this cycle */
   int32_t chunk_fresh; /* a valid chunk was accepted less than chunk_stale_s ago */
   int32_t can_resume;  /* the reference processing holds a chunk to run onto (tao_refproc_resume succeeds) */

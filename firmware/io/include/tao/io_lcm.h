@@ -8,7 +8,8 @@
  *     record entries (and everything published, except io stats) into the LCM event log.
  * The loop side (io_lcm_chunk_*, io_lcm_post) is wait-free: no locks, no allocation, no syscalls.
  *
- * Channels: TAO_CHUNK_RIGHT/LEFT (in); TAO_STATE_<ARM>, TAO_TELEMETRY_<ARM>, TAO_EVENT, TAO_IO_STATS (out);
+ *   - receives TAO_OPERATOR_<ARM> (tao/io_operator.h: checked, counted) and hands the command bits to the loop;
+ * Channels: TAO_CHUNK_RIGHT/LEFT, TAO_OPERATOR_RIGHT/LEFT (in); TAO_STATE_<ARM>, TAO_TELEMETRY_<ARM>, TAO_EVENT, TAO_IO_STATS (out);
  * TAO_REC_META, TAO_REC_INPUT, TAO_REC_CHUNK, TAO_REC_OUTPUT (log only). */
 #ifndef TAO_IO_LCM_H
 #define TAO_IO_LCM_H
@@ -147,6 +148,8 @@ void io_lcm_stop(io_lcm_t *io);
 /* Loop side, for arm index a (0..narms-1, core order). */
 const io_chunk_t *io_lcm_chunk_peek(io_lcm_t *io, int a);
 void io_lcm_chunk_pop(io_lcm_t *io, int a);
+/* The operator's command bits for arm a accepted since the last call (0 if none; *seq: the newest's seq). */
+uint32_t io_lcm_operator_take(io_lcm_t *io, int a, int64_t *seq);
 /* Queue an outbound message; 0 ok, -1 ring full (counted in io_lcm_out_dropped). With cfg.wait_when_full
  * (lockstep: simulated time may wait) a full ring is waited on instead, so the record never has gaps. */
 int io_lcm_post(io_lcm_t *io, const io_out_t *m);

@@ -48,6 +48,23 @@ typedef struct {
 
 void fw_options_default(fw_options_t *o);
 
+/* The bus as a safety contract (io_reports.c): the robot's watchdogs count firmware cycles, not wall time. */
+#define IO_HB_PERIOD_CYCLES 100    /* HEARTBEAT_FW every 100 cycles (g1_arm.dbc: 100 ms) */
+#define IO_HB_TIMEOUT_CYCLES 300   /* HEARTBEAT_ROBOT (every 100 ms) overdue: 3 missed -> link lost */
+#define IO_SYNC_TIMEOUT_CYCLES 10  /* real time: no SYNC for 10 cycles -> link lost (half the robot's 20-period
+                                    * command timeout: the firmware knows before the robot gives up on it) */
+#define IO_ESTOP_REPEAT_CYCLES 10  /* ESTOP_FW repeated every 10 ms while active (g1_arm.dbc) */
+
+typedef struct {
+  int started;                      /* 1 once the robot's SYNC was heard: the watchdogs run from then */
+  int64_t hb_cycle, sync_cycle;     /* cycle at which the newest HEARTBEAT_ROBOT / SYNC was seen */
+  uint64_t hb_seen, sync_seen;      /* the bus's counts then */
+  uint64_t lost_cycles;             /* cycles with the link lost */
+  uint32_t fault_sent;              /* FAULT_ACTIVE of the last FAULT_FW */
+  int estop_sent;                   /* ESTOP_ACTIVE of the last ESTOP_FW */
+  int64_t estop_cycle;              /* cycle of the last ESTOP_FW */
+} fw_link_watch_t;
+
 /* A chunk waiting for its delivery cycle (lockstep sync inference), or delivered on arrival (real time). */
 typedef struct {
   int pending;
@@ -69,6 +86,7 @@ typedef struct {
   fw_pending_chunk_t pend[IO_NARMS];
   int32_t last_mode[IO_NARMS];
   uint32_t last_latched[IO_NARMS];
+  fw_link_watch_t link[IO_NARMS];   /* the robot's watchdogs and the firmware's reports (io_reports.c) */
   int rezero_done[IO_NARMS];
   int have_feedback[IO_NARMS];      /* 1 once fresh feedback arrived (states are published from then on) */
   io_out_t last_request[IO_NARMS];  /* the state that asked for the chunk in wait (re-sent on retry) */
@@ -92,8 +110,10 @@ void fw_shutdown(fw_t *fw, const char *why);
 
 /* The single place where the recorded input becomes the core's input (live and replay). */
 void fw_input_from_rec(const io_rec_input_t *r, int64_t t_us, const tao_core_chunk_t *chunk, tao_core_input_t *in);
-/* Core mode -> CMD_MODE on the bus. */
-uint8_t fw_can_mode(int32_t core_mode);
+/* The core's output -> CMD_MODE on the bus: what the numbers in the frame do (io_reports.c). */
+uint8_t fw_can_mode(const tao_core_output_t *out);
+/* rec_input_t.joint_status (STATUS_Jn in bits 0..13, IO_ROBOT_* above) -> the core's tao_robot_t bits. */
+uint32_t fw_robot_from_rec(int32_t joint_status);
 
 #ifdef __cplusplus
 }

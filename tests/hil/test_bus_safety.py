@@ -1,0 +1,206 @@
+"""The bus as a safety contract (can_proto/README.md, "Safety contract"), driven through the bus: a robot peer
+written from the DBC (robot_peer.py) runs the real tao_firmware in lockstep on the udp bus and injects each of the
+robot's reports; the firmware's mode (its record), the frames it sends and what the robot applies are checked.
+
+Bounds: positions cross the bus at 1e-5 rad (JOINT_STATE and JOINT_CMD, rounded to nearest: 5e-6 each way), so
+"the command is the frozen arm" holds to 1e-5 rad; a step of what the robot applies is at most qd_max dt (the
+firmware's limiter) plus that quantisation."""
+import numpy as np
+import pytest
+
+from hil_helpers import config
+from robot_peer import CMD_HOLD, CMD_POSITION, FT_FAULT, FT_VALID, drive
+from taohil import hil_log
+
+MODE_INIT, MODE_HOLD, MODE_RUN, MODE_FAULT = 0, 1, 2, 3
+FAULT_ROBOT_ESTOP, FAULT_ROBOT_FAULT, FAULT_FT_SENSOR, FAULT_ROBOT_LINK = 1 << 15, 1 << 16, 1 << 17, 1 << 18
+QUANT = 1e-5  # [rad] two roundings to the bus's 1e-5 rad grid
+STOP_AT, RELEASE_AT, CLEAR_AT, CYCLES = 600, 800, 900, 1200
+
+
+def bus(n):
+    return f"udp:vcan0@239.255.69.{n}:{42400 + n}"
+
+
+def telemetry(log_path):
+    return hil_log.read(log_path).telemetry["RIGHT"]
+
+
+def frames(peer, name, k0=0, k1=None):
+    return [(p.k, sig) for p in peer.periods[k0:k1] for (n, sig) in p.fw_frames if n == name]
+
+
+def applied_steps_within_the_limiter(peer):
+    """What the robot applied never steps by more than the firmware's own per-cycle bound."""
+    dt = config()["global"]["dt"]
+    qd_max = np.array(config()["common"]["safety"]["qd_max"])
+    applied = np.array([p.applied for p in peer.periods])
+    step = np.abs(np.diff(applied, axis=0))
+    worst = int(np.argmax(step.max(axis=1)))
+    assert np.all(step <= qd_max * dt + QUANT), f"applied setpoint jumps at period {worst + 1}: {step[worst]}"
+
+
+def cmd_mode_says_what_the_numbers_do(peer):
+    """CMD_MODE HOLD ("keep the current position") only with Q_CMD where the arm is. (POSITION at a standstill is
+    not checked here: the last braking steps are below the bus's 1e-5 rad grid.)"""
+    for p in peer.periods:
+        if p.cmd_mode == CMD_HOLD:
+            assert np.max(np.abs(np.subtract(p.q_cmd, p.q))) <= 2 * QUANT, f"HOLD with moving numbers at {p.k}"
+
+
+@pytest.fixture(scope="module", params=["estop", "servo_fault"])
+def robot_stop(request, tmp_path_factory):
+    kind = request.param
+
+    def script(k):
+        on = STOP_AT <= k < RELEASE_AT
+        return {"estop": int(on)} if kind == "estop" else {"fault": 1 << 1 if on else 0}
+
+    out = tmp_path_factory.mktemp(kind)
+    peer, log, text = drive(out, bus(1 if kind == "estop" else 2), CYCLES, script, clear_at=CLEAR_AT)
+    peer.events = hil_log.read(log).events
+    return kind, peer, telemetry(log), text
+
+
+def test_a_robot_stop_faults_the_firmware_on_the_same_period(robot_stop):
+    kind, peer, tel, text = robot_stop
+    at = {int(c): i for i, c in enumerate(tel.cycle)}
+    assert tel.mode[at[STOP_AT - 1]] == MODE_RUN, "the arm must be moving when the robot stops it"
+    assert tel.mode[at[STOP_AT]] == MODE_FAULT, text
+    bit = FAULT_ROBOT_ESTOP if kind == "estop" else FAULT_ROBOT_FAULT
+    assert tel.faults[at[STOP_AT]] & bit
+    # raised on every period the robot reports it, and no longer after the release
+    raised = [int(c) for c, f in zip(tel.cycle, tel.faults) if f & bit]
+    assert raised == list(range(STOP_AT, RELEASE_AT))
+    assert np.all(tel.mode[at[STOP_AT]:at[CLEAR_AT]] == MODE_FAULT), "latched until an operator clears it"
+
+
+def test_an_operator_clear_over_lcm_resumes_from_where_the_arm_stands(robot_stop):
+    """CLEAR_FAULT (tao.operator_t on TAO_OPERATOR_RIGHT) once the robot released: FAULT -> HOLD on that period,
+    then RUN on the chunks, from the frozen pose: the first commands after it are within one limiter step."""
+    kind, peer, tel, text = robot_stop
+    at = {int(c): i for i, c in enumerate(tel.cycle)}
+    assert tel.mode[at[CLEAR_AT - 1]] == MODE_FAULT and tel.mode[at[CLEAR_AT]] in (MODE_HOLD, MODE_RUN), text
+    assert tel.mode[-1] == MODE_RUN, text
+    logged = [e for e in peer.events if "operator command CLEAR_FAULT" in e.text]
+    assert [e.cycle for e in logged] == [CLEAR_AT], "validated, delivered once, logged"
+
+
+def test_during_a_robot_stop_the_command_is_the_frozen_arm_and_nothing_jumps_on_release(robot_stop):
+    kind, peer, tel, _ = robot_stop
+    q_frozen = np.array(peer.periods[STOP_AT].q)
+    for p in peer.periods[STOP_AT:CLEAR_AT]:
+        assert np.max(np.abs(np.array(p.q_cmd) - q_frozen)) <= QUANT, f"{kind}: q_cmd leaves the arm at {p.k}"
+        assert p.cmd_mode == CMD_HOLD, f"{kind}: period {p.k} CMD_MODE {p.cmd_mode}"
+    # moving before: the stop froze an arm in motion, the firmware did not just happen to stand still
+    assert np.max(np.abs(np.subtract(peer.periods[STOP_AT - 1].q_cmd, peer.periods[STOP_AT - 2].q_cmd))) > 1e-4
+    applied_steps_within_the_limiter(peer)
+
+
+def test_the_firmware_reports_its_fault_and_its_state_on_the_bus(robot_stop):
+    kind, peer, tel, _ = robot_stop
+    bit = FAULT_ROBOT_ESTOP if kind == "estop" else FAULT_ROBOT_FAULT
+    faults = frames(peer, "FAULT_FW")
+    assert [(k, s["FAULT_CODE"], s["FAULT_ACTIVE"]) for k, s in faults] == \
+        [(STOP_AT, bit.bit_length(), bit), (CLEAR_AT, 0, 0)], "FAULT_FW on each change: code = bit + 1, 0 = cleared"
+    hb = frames(peer, "HEARTBEAT_FW")
+    assert [k for k, _ in hb] == list(range(0, CYCLES, 100)), "every 100 periods"
+    states = {k: s["NODE_STATE"] for k, s in hb}
+    assert states[500] == 2 and states[STOP_AT + 100] == (3 if kind == "estop" else 4) and states[RELEASE_AT] == 4
+    assert states[CYCLES - 100] == 2, "operational again after the operator's clear"
+
+
+def test_the_firmware_joins_a_robot_estop_and_releases_it_with_the_robot(robot_stop):
+    kind, peer, _, _ = robot_stop
+    estops = frames(peer, "ESTOP_FW")
+    if kind != "estop":
+        assert estops == [], "a servo fault is no e-stop"
+        return
+    active = [k for k, s in estops if s["ESTOP_ACTIVE"]]
+    # on the change and every 10 periods while active (the DBC's rule); the robot's reason echoed
+    assert active == list(range(STOP_AT, RELEASE_AT, 10))
+    assert all(s["ESTOP_REASON"] == 1 for _, s in estops if s["ESTOP_ACTIVE"])
+    released = [k for k, s in estops if not s["ESTOP_ACTIVE"]]
+    assert released == [RELEASE_AT]
+
+
+def test_cmd_mode_matches_the_numbers_through_a_robot_stop(robot_stop):
+    _, peer, tel, _ = robot_stop
+    cmd_mode_says_what_the_numbers_do(peer)
+
+
+@pytest.fixture(scope="module")
+def ft_fault(tmp_path_factory):
+    def script(k):
+        return {"ft_status": FT_VALID | FT_FAULT if STOP_AT <= k < STOP_AT + 50 else FT_VALID}
+
+    peer, log, text = drive(tmp_path_factory.mktemp("ft"), bus(3), CYCLES, script)
+    return peer, telemetry(log), text
+
+
+def test_an_ft_sensor_fault_is_a_fault_the_gate_closes_and_the_arm_decelerates(ft_fault):
+    """FT_STATUS sensor fault: FAULT (not a degraded mode: a wrist reading that cannot be trusted must not steer
+    a contact either way), the gate closed, q_cmd braking at qdd_max to standstill (the robot still tracks it)."""
+    peer, tel, text = ft_fault
+    at = {int(c): i for i, c in enumerate(tel.cycle)}
+    assert tel.mode[at[STOP_AT - 1]] == MODE_RUN and tel.mode[at[STOP_AT]] == MODE_FAULT, text
+    assert tel.faults[at[STOP_AT]] & FAULT_FT_SENSOR
+    assert np.all(tel.gate[at[STOP_AT]:] == 0)
+    modes = [p.cmd_mode for p in peer.periods[STOP_AT:]]
+    n_pos = modes.index(CMD_HOLD)
+    assert n_pos > 0 and set(modes[:n_pos]) == {CMD_POSITION} and set(modes[n_pos:]) == {CMD_HOLD}, \
+        "POSITION while braking (the numbers move), then HOLD at standstill"
+    applied_steps_within_the_limiter(peer)
+    cmd_mode_says_what_the_numbers_do(peer)
+
+
+@pytest.fixture(scope="module")
+def heartbeat_lost(tmp_path_factory):
+    def script(k):
+        return {"heartbeat": k <= 300}  # the last HEARTBEAT_ROBOT at period 300
+
+    peer, log, text = drive(tmp_path_factory.mktemp("hb"), bus(4), 800, script)
+    return peer, telemetry(log), text
+
+
+def test_a_silent_robot_heartbeat_faults_the_firmware_after_three_periods(heartbeat_lost):
+    """HEARTBEAT_ROBOT every 100 periods; none for more than 300 periods (3 missed) is a lost link: FAULT
+    ROBOT_LINK on period 601, and the firmware stops the robot it cannot hear (ESTOP_FW, reason WATCHDOG)."""
+    peer, tel, text = heartbeat_lost
+    first = int(tel.cycle[np.flatnonzero(tel.faults & FAULT_ROBOT_LINK)[0]])
+    assert first == 601, text
+    assert tel.mode[-1] == MODE_FAULT
+    estops = frames(peer, "ESTOP_FW")
+    assert estops and estops[0][0] == 601 and estops[0][1]["ESTOP_ACTIVE"] == 1 and estops[0][1]["ESTOP_REASON"] == 2
+
+
+@pytest.fixture(scope="module")
+def feedback_first(tmp_path_factory):
+    peer, log, text = drive(tmp_path_factory.mktemp("order"), bus(5), 400, lambda k: {"order": "feedback_first"})
+    return peer, telemetry(log), text
+
+
+def test_feedback_before_sync_is_an_order_the_contract_allows(feedback_first):
+    """JOINT_STATE and WRENCH before SYNC in every period: the firmware leaves INIT on the first period, runs, and
+    answers every period (before: INIT for ever, DISABLED with q_cmd = 0)."""
+    peer, tel, text = feedback_first
+    assert tel.mode[0] == MODE_HOLD, text
+    assert MODE_RUN in set(tel.mode.tolist())
+    assert all(p.cmd_mode in (CMD_POSITION, CMD_HOLD) for p in peer.periods)
+    assert not np.any(tel.faults), text
+
+
+def test_in_real_time_a_lost_sync_faults_the_firmware_within_its_watchdog(tmp_path):
+    """SYNC alone missing for 100 ms (state and wrench go on): ROBOT_LINK after 10 firmware cycles without SYNC
+    (IO_SYNC_TIMEOUT_CYCLES), i.e. about 11 ms after the last one; 30 ms more allow for this shared machine's
+    scheduling of a Python peer and a SCHED_OTHER firmware. Before, nothing noticed it for the whole 100 ms."""
+    last_sync_us, log, text = drive_realtime(tmp_path, bus(6), 1200, (800, 900))
+    tel = telemetry(log)
+    t_us = np.round(tel.t * 1e6).astype(np.int64)
+    hit = np.flatnonzero((tel.faults & FAULT_ROBOT_LINK) != 0)
+    assert hit.size, text
+    late = t_us[hit] - last_sync_us
+    first_after = late[late > 0]
+    assert first_after.size and first_after[0] <= 11_000 + 30_000, (first_after[:3], text)
+    assert first_after[0] >= 9_000, "not before 10 cycles without SYNC (1 ms for the wake-up's lateness)"
+    assert tel.mode[-1] == MODE_FAULT
