@@ -34,7 +34,8 @@ io_operator_reason_t io_operator_parse(const void *buf, size_t len, int expected
     *last_seq = m.seq;
     cmd->seq = m.seq;
     cmd->command = (uint32_t)m.command;
-    size_t n = strnlen(m.who, sizeof cmd->who - 1);
+    size_t n = 0;
+    while (n + 1 < sizeof cmd->who && m.who[n]) ++n; /* the pre-check bounded it; copy at most 63 */
     memcpy(cmd->who, m.who, n);
     cmd->who[n] = '\0';
   }
