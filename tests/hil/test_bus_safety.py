@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from hil_helpers import config
-from robot_peer import CMD_HOLD, CMD_POSITION, FT_FAULT, FT_VALID, drive
+from robot_peer import CMD_HOLD, CMD_POSITION, FT_FAULT, FT_VALID, drive, drive_realtime
 from taohil import hil_log
 
 MODE_INIT, MODE_HOLD, MODE_RUN, MODE_FAULT = 0, 1, 2, 3
@@ -165,13 +165,15 @@ def heartbeat_lost(tmp_path_factory):
 
 def test_a_silent_robot_heartbeat_faults_the_firmware_after_three_periods(heartbeat_lost):
     """HEARTBEAT_ROBOT every 100 periods; none for more than 300 periods (3 missed) is a lost link: FAULT
-    ROBOT_LINK on period 601, and the firmware stops the robot it cannot hear (ESTOP_FW, reason WATCHDOG)."""
+    ROBOT_LINK 301 periods after the period the firmware read the last one in (the peer sends it after the
+    period's feedback, so it is read with period 301: the fault comes on 602), and the firmware stops the robot it
+    cannot hear (ESTOP_FW, reason WATCHDOG) on that period."""
     peer, tel, text = heartbeat_lost
     first = int(tel.cycle[np.flatnonzero(tel.faults & FAULT_ROBOT_LINK)[0]])
-    assert first == 601, text
+    assert first == 602, text
     assert tel.mode[-1] == MODE_FAULT
     estops = frames(peer, "ESTOP_FW")
-    assert estops and estops[0][0] == 601 and estops[0][1]["ESTOP_ACTIVE"] == 1 and estops[0][1]["ESTOP_REASON"] == 2
+    assert estops and estops[0][0] == first and estops[0][1]["ESTOP_ACTIVE"] == 1 and estops[0][1]["ESTOP_REASON"] == 2
 
 
 @pytest.fixture(scope="module")

@@ -193,6 +193,11 @@ bool read_arm(const toml::table *arm_tbl, const toml::table *common, tao_arm_t a
   p->refproc.poly_degree = static_cast<uint32_t>(deg);
   r.num("refproc", "transition_time", &p->refproc.transition_time, "[s]");
   r.num("refproc", "force_blend_time", &p->refproc.force_blend_time, "[s]");
+  // "peaks" or "jump" (tao/refproc.h); absent = "jump", the rule of the configs recorded before it existed
+  static const char *const kTransitionLimits[] = {"jump", "peaks"};
+  int transition_limit = 0;
+  if (r.find("refproc", "transition_limit")) r.choice("refproc", "transition_limit", kTransitionLimits, 2, &transition_limit);
+  p->refproc.transition_peaks = transition_limit;
 
   tao_safety_params_t &s = p->safety;
   r.vec("safety", "q_min", s.q_min, TAO_KIN_NJ, "[rad]");

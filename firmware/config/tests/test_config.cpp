@@ -69,7 +69,9 @@ TEST(Config, DefaultFileLoadsBothArmsWithTheValuesWritten) {
   EXPECT_EQ(tao_core_params_check(&p, msg, sizeof(msg)), 0) << msg;
 }
 
-// Every `key = value` line of the default file is required: deleting any one fails, naming that key.
+// Every `key = value` line of the default file is required: deleting any one fails, naming that key. Except a key
+// added after record logs existed, whose absence means the behaviour those logs were made with (a replay loads the
+// recorded config): refproc.transition_limit ("jump").
 TEST(Config, EveryFieldIsRequiredAndItsAbsenceIsNamed) {
   const std::string text = DefaultText();
   std::istringstream in(text);
@@ -83,6 +85,16 @@ TEST(Config, EveryFieldIsRequiredAndItsAbsenceIsNamed) {
     if (!lines[i].empty() && lines[i][0] == '[') section = lines[i];
     std::smatch m;
     if (!std::regex_search(lines[i], m, kv)) continue;
+    if (m[1] == "transition_limit") {
+      std::string cut;
+      for (size_t j = 0; j < lines.size(); ++j)
+        if (j != i) cut += lines[j] + "\n";
+      tao_config_t cfg;
+      char err[512];
+      ASSERT_EQ(tao_config_load_string(cut.data(), cut.size(), "<cut>", &cfg, err, sizeof err), 0) << err;
+      EXPECT_EQ(cfg.arm[0].refproc.transition_peaks, 0);  // absent: "jump"
+      continue;
+    }
     std::string cut;
     for (size_t j = 0; j < lines.size(); ++j)
       if (j != i) cut += lines[j] + "\n";

@@ -78,6 +78,7 @@ int tao_core_params_check(const tao_core_params_t *p, char *msg, size_t msg_len)
   check(&c, "refproc.poly_degree", -1, (double)p->refproc.poly_degree, 1, TAO_REFPROC_MAX_DEGREE, 0, 0);
   check(&c, "refproc.transition_time", -1, p->refproc.transition_time, dt, 10.0, 0, 0);
   check(&c, "refproc.force_blend_time", -1, p->refproc.force_blend_time, dt, 10.0, 0, 0);
+  check(&c, "refproc.transition_peaks", -1, (double)p->refproc.transition_peaks, 0, 1, 0, 0);
   /* safety: inside the URDF */
   for (int j = 0; j < TAO_KIN_NJ; ++j) {
     const tao_kin_joint_t *jt = &chain.joint[j];

@@ -169,29 +169,47 @@ static void quintic_peaks(const double c[6], double T, double *v_peak, double *a
   *a_peak = am / (T * T);
 }
 
+/* The length a transition of length T onto (p1, v1, a1) needs (T when it fits).
+ * "jump" (transition_peaks = 0, the rule of every record made before issue 13): the move counted as a jump d, whose
+ * minimum-jerk peaks are 1.875 d/T and 5.774 d/T^2 (with what the end velocity adds over T; 10 % margin). Exact
+ * from rest, but a chunk's own motion counts as jump too: every transition of a stream faster than ~1 rad/s was
+ * stretched, and the reference fell behind the chunks.
+ * "peaks" (transition_peaks = 1): the quintic's own sampled peaks (5 % margin) against the limits, or against its
+ * end states' where those are already beyond them (a limit the chunk itself breaks is the limiter's business). */
+static double transition_need(const tao_refproc_state_t *s, double T, const double p0[TAO_KIN_NJ],
+                              const double v0[TAO_KIN_NJ], const double a0[TAO_KIN_NJ], const double p1[TAO_KIN_NJ],
+                              const double v1[TAO_KIN_NJ], const double a1[TAO_KIN_NJ]) {
+  double T_need = T;
+  for (int j = 0; j < TAO_KIN_NJ; ++j) {
+    if (!s->p.transition_peaks) {
+      const double d = fabs(p1[j] - p0[j]) + fabs(v0[j] - v1[j]) * T;
+      if (s->qd_max[j] > 0.0) T_need = fmax(T_need, 1.1 * 1.875 * d / s->qd_max[j]);
+      if (s->qdd_max[j] > 0.0) T_need = fmax(T_need, 1.1 * sqrt(5.774 * d / s->qdd_max[j]));
+      continue;
+    }
+    double c[6], vp, ap;
+    tao_quintic_coef(p0[j], v0[j], a0[j], p1[j], v1[j], a1[j], T, c);
+    quintic_peaks(c, T, &vp, &ap);
+    const double v_lim = fmax(s->qd_max[j], fmax(fabs(v0[j]), fabs(v1[j])));
+    const double a_lim = fmax(s->qdd_max[j], fmax(fabs(a0[j]), fabs(a1[j])));
+    /* at least 10 % per stretch, so the iteration gets somewhere where the peaks shrink slowly */
+    if (s->qd_max[j] > 0.0 && 1.05 * vp > v_lim) T_need = fmax(T_need, T * fmax(1.1, 1.05 * vp / v_lim));
+    if (s->qdd_max[j] > 0.0 && 1.05 * ap > a_lim) T_need = fmax(T_need, T * fmax(1.1, sqrt(1.05 * ap / a_lim)));
+  }
+  return T_need;
+}
+
 static void start_transition(tao_refproc_state_t *s, double t0, const double p0[TAO_KIN_NJ],
                              const double v0[TAO_KIN_NJ], const double a0[TAO_KIN_NJ]) {
   tao_refproc_joint_ref_t *r = &s->ref;
   double T = s->p.transition_time;
   double p1[TAO_KIN_NJ], v1[TAO_KIN_NJ], a1[TAO_KIN_NJ];
-  /* Stretch T only when the transition itself would break the limits: its peaks (sampled; 5 % margin for what
-   * falls between samples) above qd_max / qdd_max, or above the larger of its two end states' where those are
-   * already beyond them (a limit the chunk breaks is the limiter's, not the transition's). Peaks fall as T grows
-   * (v ~ 1/T, a ~ 1/T^2 for the jump part); the target moves with T, so iterate. */
-  for (int it = 0; it < 4; ++it) {
+  /* Stretch T until the transition fits the limits (transition_need); the target moves with T, so iterate. */
+  for (int it = 0; it < (s->p.transition_peaks ? 4 : 3); ++it) {
     poly_eval(r, t0 + T, p1, v1, a1);
-    double stretch = 1.0;
-    for (int j = 0; j < TAO_KIN_NJ; ++j) {
-      double c[6], vp, ap;
-      tao_quintic_coef(p0[j], v0[j], a0[j], p1[j], v1[j], a1[j], T, c);
-      quintic_peaks(c, T, &vp, &ap);
-      const double v_lim = fmax(s->qd_max[j], fmax(fabs(v0[j]), fabs(v1[j])));
-      const double a_lim = fmax(s->qdd_max[j], fmax(fabs(a0[j]), fabs(a1[j])));
-      if (s->qd_max[j] > 0.0 && 1.05 * vp > v_lim) stretch = fmax(stretch, 1.05 * vp / v_lim);
-      if (s->qdd_max[j] > 0.0 && 1.05 * ap > a_lim) stretch = fmax(stretch, sqrt(1.05 * ap / a_lim));
-    }
-    if (stretch <= 1.0) break;
-    T = fmin(T * fmax(stretch, 1.1), 10.0);
+    const double T_need = transition_need(s, T, p0, v0, a0, p1, v1, a1);
+    if (T_need <= T) break;
+    T = fmin(T_need, 10.0);
   }
   poly_eval(r, t0 + T, p1, v1, a1);
   s->last_transition_T = T;

@@ -16,7 +16,7 @@ constexpr int64_t kDtUs = 1000;        // 1 kHz
 constexpr int32_t kFrameUs = 33333;    // 30 Hz frames
 constexpr double kPi = 3.14159265358979323846;
 
-tao_refproc_params_t Params() { return tao_refproc_params_t{267.0, 5, 0.1, 0.1}; }
+tao_refproc_params_t Params() { return tao_refproc_params_t{267.0, 5, 0.1, 0.1, 0}; }  // "jump": the rule these tests were written for
 
 struct Limits {
   double lo[kNJ], hi[kNJ];
@@ -276,7 +276,8 @@ TEST(RefProc, FastLegalSinesAreFollowedWithoutStretchingTheTransitions) {
   struct Case { double amp, hz, tol, T_factor; };
   for (const Case cs : {Case{0.5, 0.5, 3e-3, 1.0}, Case{0.3, 1.0, 6e-3, 1.5}}) {
     tao_refproc_state_t s;
-    const tao_refproc_params_t p = Params();
+    tao_refproc_params_t p = Params();
+    p.transition_peaks = 1;
     ASSERT_EQ(tao_refproc_init(&s, &p, 0.001), 0);
     double qd_max[kNJ], qdd_max[kNJ];
     for (int j = 0; j < kNJ; ++j) {
@@ -316,8 +317,10 @@ TEST(RefProc, FastLegalSinesAreFollowedWithoutStretchingTheTransitions) {
 // A jump the limits cannot take in transition_time is stretched until they can: a chunk 0.6 rad away from the
 // hold needs 1.875 * 0.6 / 2 = 0.56 s at qd_max = 2 rad/s; the reference then never exceeds qd_max or qdd_max.
 TEST(RefProc, AJumpBeyondTheLimitsIsStretchedUntilItFits) {
+  for (int32_t peaks : {0, 1}) {  // both rules
   tao_refproc_state_t s;
-  const tao_refproc_params_t p = Params();
+  tao_refproc_params_t p = Params();
+  p.transition_peaks = peaks;
   ASSERT_EQ(tao_refproc_init(&s, &p, 0.001), 0);
   double qd_max[kNJ], qdd_max[kNJ], q0[kNJ] = {0};
   for (int j = 0; j < kNJ; ++j) {
@@ -342,8 +345,9 @@ TEST(RefProc, AJumpBeyondTheLimitsIsStretchedUntilItFits) {
       EXPECT_NEAR(q[3], 0.6, 1e-9);
     }
   }
-  EXPECT_LE(v_max, 2.0);
-  EXPECT_LE(a_max, 20.0 * 1.1);  // 10 %: the Hermite interpolation between the 267 Hz grid samples
+  EXPECT_LE(v_max, 2.0) << peaks;
+  EXPECT_LE(a_max, 20.0 * 1.1) << peaks;  // 10 %: the Hermite interpolation between the 267 Hz grid samples
+  }
 }
 
 }  // namespace

@@ -144,7 +144,7 @@ TEST(IoChunk, OutOfRangeFieldsAreRejected) {
 // One set of bounds: the frame period is accepted in [1 ms, 1 s] by the io thread exactly where the core's
 // reference processing accepts it, so every chunk that reaches the core is one it takes.
 TEST(IoChunk, TheFramePeriodBoundsAreTheCoresAtBothEnds) {
-  const tao_refproc_params_t rp{267.0, 5, 0.1, 0.1};
+  const tao_refproc_params_t rp{267.0, 5, 0.1, 0.1, 1};
   double q_min[TAO_KIN_NJ], q_max[TAO_KIN_NJ];
   for (int j = 0; j < TAO_KIN_NJ; ++j) {
     q_min[j] = -3.0;

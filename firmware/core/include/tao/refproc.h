@@ -12,7 +12,9 @@
  * transition_time runs from the state (q, qd, qdd) of the reference in execution at t0 to the state of the
  * new polynomial at t0 + T: position, velocity and acceleration are continuous at both ends. T is
  * transition_time, stretched only when the transition's own peak velocity or acceleration would break the joint
- * limits (tao_refproc_set_limits): a chunk stream that moves fast but within them is followed, not slowed down.
+ * limits (tao_refproc_set_limits; transition_peaks = 1, config refproc.transition_limit = "peaks"): a chunk stream
+ * that moves fast but within them is followed, not slowed down. (transition_peaks = 0, "jump", the default of a
+ * config without the key, is the older bound: it stretched fast streams, and the records made with it replay so.)
  *
  * Force processor: the desired wrench of a frame k is mapped onto the force timeline by the frame's time
  * (action index k <-> t_obs + k * frame_period), linearly interpolated between frames, sampled on the same
@@ -67,6 +69,8 @@ typedef struct {
   uint32_t poly_degree;      /* fitting polynomial degree [-], 1..TAO_REFPROC_MAX_DEGREE */
   double transition_time;    /* minimum-jerk transition to a new chunk [s], > 0 */
   double force_blend_time;   /* blend of a new force chunk against the force in execution [s], > 0 */
+  int32_t transition_peaks;  /* 1: a transition is stretched only when its own peaks break the limits ("peaks");
+                              * 0: when the move, counted as a jump, would ("jump": records before issue 13) */
 } tao_refproc_params_t;
 
 /* The joint reference: the last accepted chunk's polynomial, the transition onto it, or a hold. */
