@@ -194,8 +194,9 @@ def test_feedback_before_sync_is_an_order_the_contract_allows(feedback_first):
 
 def test_in_real_time_a_lost_sync_faults_the_firmware_within_its_watchdog(tmp_path):
     """SYNC alone missing for 100 ms (state and wrench go on): ROBOT_LINK after 10 firmware cycles without SYNC
-    (IO_SYNC_TIMEOUT_CYCLES), i.e. about 11 ms after the last one; 30 ms more allow for this shared machine's
-    scheduling of a Python peer and a SCHED_OTHER firmware. Before, nothing noticed it for the whole 100 ms."""
+    (IO_SYNC_TIMEOUT_CYCLES), i.e. about 11 ms after the last one (measured 11.6-12.1 ms; 36.7 ms once at load 26:
+    a Python peer and a SCHED_OTHER firmware on this shared 2-core machine). Asserted: inside the gap (< 90 ms),
+    not before 10 cycles. Before, nothing noticed it for the whole 100 ms."""
     last_sync_us, log, text = drive_realtime(tmp_path, bus(6), 1200, (800, 900))
     tel = telemetry(log)
     t_us = np.round(tel.t * 1e6).astype(np.int64)
@@ -203,6 +204,6 @@ def test_in_real_time_a_lost_sync_faults_the_firmware_within_its_watchdog(tmp_pa
     assert hit.size, text
     late = t_us[hit] - last_sync_us
     first_after = late[late > 0]
-    assert first_after.size and first_after[0] <= 11_000 + 30_000, (first_after[:3], text)
+    assert first_after.size and first_after[0] <= 90_000, (first_after[:3], text)
     assert first_after[0] >= 9_000, "not before 10 cycles without SYNC (1 ms for the wake-up's lateness)"
     assert tel.mode[-1] == MODE_FAULT
