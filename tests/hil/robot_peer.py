@@ -19,7 +19,11 @@ import can
 import lcm
 
 import taocan
-from hil_helpers import CONFIG, FIRMWARE
+from hil_helpers import FIRMWARE
+
+# This checkout's own files (taohil.env.ROOT is where the venv's editable install points, maybe another checkout)
+REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+CONFIG = os.path.join(REPO, "config", "default.toml")
 from tao import chunk_t, operator_t
 from taohil.env import LCM_URL
 

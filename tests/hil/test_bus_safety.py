@@ -207,3 +207,46 @@ def test_in_real_time_a_lost_sync_faults_the_firmware_within_its_watchdog(tmp_pa
     assert first_after.size and first_after[0] <= 90_000, (first_after[:3], text)
     assert first_after[0] >= 9_000, "not before 10 cycles without SYNC (1 ms for the wake-up's lateness)"
     assert tel.mode[-1] == MODE_FAULT
+
+
+@pytest.mark.vm
+def test_over_real_vcan_a_robot_estop_faults_the_firmware_and_the_command_follows_the_arm(tmp_path, binaries):
+    """The e-stop reaction once over real SocketCAN (vcan0 in the QEMU VM, taohil/vm.py): the emulator and the
+    firmware in lockstep, ESTOP_ROBOT active then released injected with can-utils' cansend (encoded here by
+    cantools); candump records the bus. The firmware raises ROBOT_ESTOP while it lasts, commands where the arm is
+    (to the bus's 1e-5 rad grid, twice) and sends ESTOP_FW active, then inactive on the release."""
+    import os
+    import re
+
+    import taocan
+    from hil_helpers import CONFIG, FIRMWARE, ROOT, SIM
+    from taohil import vm as run_in_vm
+    from taohil.episode import DEFAULT_SCENE
+
+    reason = run_in_vm.availability()
+    if reason:
+        pytest.skip(f"QEMU vcan harness unavailable: {reason}")
+    tx = taocan.E2eTx()
+    frames = [tx.encode("ESTOP_ROBOT", {"ESTOP_ACTIVE": a, "ESTOP_REASON": a}) for a in (1, 0)]
+    on, off = (f"{fid:03X}##1{data.hex().upper()}" for fid, data in frames)
+    scene = os.path.relpath(DEFAULT_SCENE, ROOT)
+    fw = (f"tao_firmware --config {os.path.relpath(CONFIG, ROOT)} --can socketcan:vcan0 --lcm memq:// --no-sync-policy "
+          "--log $OUT/fw.lcmlog --quiet --telemetry-decimation 1 --sync-timeout-ms 5000 --feedback-timeout-ms 5000")
+    sim = (f"tao_sim --scene {scene} --seed 4 --can socketcan:vcan0 --mode lockstep --lcm memq:// "
+           "--lockstep-timeout-ms 10000 --quiet")
+    cmd = (f"candump -L vcan0,001:7FF > $OUT/estop_fw.log & CD=$!; {fw} & FW=$!; sleep 1; {sim} & SIM=$!; "
+           f"sleep 6; cansend vcan0 {on}; sleep 4; cansend vcan0 {off}; sleep 3; "
+           "kill -TERM $SIM $FW; wait $FW; echo fw=$? > $OUT/fw.rc; kill $CD")
+    files = [FIRMWARE, SIM, CONFIG, os.path.join(ROOT, scene), os.path.join(ROOT, "urdf")]
+    rc = run_in_vm.run(files, cmd, str(tmp_path / "vm"), timeout_s=240)
+    console = open(tmp_path / "vm" / "console.log").read()[-3000:]
+    assert rc == 0, console
+    tel = telemetry(str(tmp_path / "vm" / "fw.lcmlog"))
+    stopped = np.flatnonzero((tel.faults & FAULT_ROBOT_ESTOP) != 0)
+    assert stopped.size > 10, ("the e-stop was seen", console)
+    assert np.all(np.diff(stopped) == 1), "raised on every cycle from the first frame to the release"
+    assert np.all(tel.mode[stopped[0]:] == MODE_FAULT)
+    assert np.max(np.abs(tel.q_cmd[stopped] - tel.q[stopped])) <= QUANT, "the command is where the arm is"
+    est = [re.search(r"001##\d([0-9A-F]{16})", ln) for ln in open(tmp_path / "vm" / "estop_fw.log")]
+    active = [int(m.group(1)[6:8], 16) for m in est if m]  # byte 3: ESTOP_ACTIVE
+    assert active and active[0] == 1 and active[-1] == 0 and active.count(0) == 1, active
