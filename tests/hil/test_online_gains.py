@@ -89,7 +89,8 @@ def test_refused_changes_are_counted_and_reported_with_their_reason(episode):
     assert f"gains seq {changes[1].gains.seq} refused: admittance.D[2] = -5: allowed (0, 1e+06]" in refused[0]
     assert "gate.eta = 1.5: allowed (0, 1]" in refused[1]
     bit = int(np.log2(lib.TAO_FAULT_GAINS_REJECTED))
-    assert outs[-1].fault_count[bit] == 2
+    core_bits = len(outs[-1].fault_count)  # the bits older records count; the later ones are appended
+    assert outs[-1].fault_count_ext[bit - core_bits] == 2
     assert outs[-1].tel.gains_seq == changes[0].gains.seq, "the gains in force are the accepted ones"
     assert all(o.mode == lib.TAO_MODE_RUN for o in outs[len(outs) // 2:]), "a refusal is not a fault of the arm"
 

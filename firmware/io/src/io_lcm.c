@@ -16,6 +16,7 @@
 #include <string.h>
 #include <time.h>
 
+#include "tao/io_operator.h"
 #include "tao/io_rt.h"
 #include "tao/io_spsc.h"
 #include "tao_chunk_t.h"
@@ -51,6 +52,12 @@ struct io_lcm {
   int arms[IO_NARMS];
   rx_ctx_t rx_ctx[IO_NARMS];
   lcm_subscription_t *subs[IO_NARMS], *subs_gains[IO_NARMS];
+  /* operator commands in (TAO_OPERATOR_<ARM>): LCM thread ORs accepted bits in, the loop takes them */
+  lcm_subscription_t *op_subs[IO_NARMS];
+  int64_t op_last_seq[IO_NARMS];      /* LCM thread only */
+  _Atomic uint32_t op_bits[IO_NARMS];
+  _Atomic int64_t op_seq[IO_NARMS];   /* seq of the newest accepted */
+  _Atomic int64_t op_ok, op_rej;
   /* chunks in: LCM thread -> loop */
   io_spsc_t chunk_q[IO_NARMS];
   io_chunk_t *chunk_store[IO_NARMS];
@@ -187,6 +194,23 @@ static tao_gains_t gains_to_lcm(const io_gains_t *g) {
   m.ramp_s = g->ramp_s;
   m.source = (char *)g->source;
   return m;
+}
+
+static void on_operator(const lcm_recv_buf_t *rbuf, const char *channel, void *user) {
+  (void)channel;
+  rx_ctx_t *ctx = (rx_ctx_t *)user;
+  io_lcm_t *io = ctx->io;
+  io_operator_cmd_t cmd;
+  const io_operator_reason_t r = io_operator_parse(rbuf->data, rbuf->data_size, io->arms[ctx->a],
+                                                   &io->op_last_seq[ctx->a], &cmd);
+  if (r != IO_OP_OK) {
+    atomic_fetch_add(&io->op_rej, 1);
+    fprintf(stderr, "[tao_firmware] operator command on %s rejected: %s\n", channel, io_operator_reason_name(r));
+    return;
+  }
+  atomic_fetch_add(&io->op_ok, 1);
+  atomic_store(&io->op_seq[ctx->a], cmd.seq);
+  atomic_fetch_or(&io->op_bits[ctx->a], cmd.command);
 }
 
 /* ---------------------------------------------------------------------------------------------- publish + log */
@@ -395,6 +419,9 @@ static int start_rx(io_lcm_t *io, const io_lcm_config_t *cfg, char *err, size_t 
     io->subs[a] = lcm_subscribe(io->lcm, chan, on_chunk, &io->rx_ctx[a]);
     snprintf(chan, sizeof chan, "TAO_GAINS_%s", io_arm_name[io->arms[a]]);
     io->subs_gains[a] = lcm_subscribe(io->lcm, chan, on_gains, &io->rx_ctx[a]);
+    snprintf(chan, sizeof chan, "TAO_OPERATOR_%s", io_arm_name[io->arms[a]]);
+    io->op_last_seq[a] = INT64_MIN;
+    io->op_subs[a] = lcm_subscribe(io->lcm, chan, on_operator, &io->rx_ctx[a]);
   }
   if (pthread_create(&io->thread, NULL, io_thread, io) != 0) {
     snprintf(err, errlen, "io_lcm: cannot start the io thread");
@@ -499,6 +526,7 @@ void io_lcm_stop(io_lcm_t *io) {
     for (int a = 0; a < io->narms; ++a) {
       if (io->subs[a]) lcm_unsubscribe(io->lcm, io->subs[a]);
       if (io->subs_gains[a]) lcm_unsubscribe(io->lcm, io->subs_gains[a]);
+      if (io->op_subs[a]) lcm_unsubscribe(io->lcm, io->op_subs[a]);
     }
     lcm_destroy(io->lcm);
   }
@@ -524,6 +552,12 @@ void io_lcm_gains_pop(io_lcm_t *io, int a) { io_spsc_pop_commit(&io->gains_q[a])
 void io_lcm_gains_counts(io_lcm_t *io, int64_t *ok, int64_t *rejected) {
   *ok = atomic_load(&io->gains_ok);
   *rejected = atomic_load(&io->gains_rej);
+}
+
+uint32_t io_lcm_operator_take(io_lcm_t *io, int a, int64_t *seq) {
+  if (atomic_load_explicit(&io->op_bits[a], memory_order_relaxed) == 0) return 0;
+  *seq = atomic_load(&io->op_seq[a]);
+  return atomic_exchange(&io->op_bits[a], 0u);
 }
 
 /* Lockstep only (wait_when_full): the loop may wait for the io thread, simulated time stands still. */

@@ -11,7 +11,10 @@
  * A new chunk does not jump: from the next grid point t0 on, a minimum-jerk (quintic) transition of length
  * transition_time runs from the state (q, qd, qdd) of the reference in execution at t0 to the state of the
  * new polynomial at t0 + T: position, velocity and acceleration are continuous at both ends. T is
- * transition_time, stretched when the jump would break the joint limits (tao_refproc_set_limits).
+ * transition_time, stretched only when the transition's own peak velocity or acceleration would break the joint
+ * limits (tao_refproc_set_limits; transition_peaks = 1, config refproc.transition_limit = "peaks"): a chunk stream
+ * that moves fast but within them is followed, not slowed down. (transition_peaks = 0, "jump", the default of a
+ * config without the key, is the older bound: it stretched fast streams, and the records made with it replay so.)
  *
  * Force processor: the desired wrench of a frame k is mapped onto the force timeline by the frame's time
  * (action index k <-> t_obs + k * frame_period), linearly interpolated between frames, sampled on the same
@@ -66,6 +69,8 @@ typedef struct {
   uint32_t poly_degree;      /* fitting polynomial degree [-], 1..TAO_REFPROC_MAX_DEGREE */
   double transition_time;    /* minimum-jerk transition to a new chunk [s], > 0 */
   double force_blend_time;   /* blend of a new force chunk against the force in execution [s], > 0 */
+  int32_t transition_peaks;  /* 1: a transition is stretched only when its own peaks break the limits ("peaks");
+                              * 0: when the move, counted as a jump, would ("jump": records before issue 13) */
 } tao_refproc_params_t;
 
 /* The joint reference: the last accepted chunk's polynomial, the transition onto it, or a hold. */
@@ -117,7 +122,8 @@ typedef enum {
 int tao_refproc_init(tao_refproc_state_t *s, const tao_refproc_params_t *p, double dt_s);
 
 /* Joint velocity/acceleration limits [rad/s], [rad/s^2] the minimum-jerk transitions must respect: a transition
- * is stretched beyond transition_time when its jump needs it (peak 1.875 d/T and 5.774 d/T^2 for a jump d). */
+ * is stretched beyond transition_time when its peaks (sampled on the quintic itself, 5 % margin) exceed them, or
+ * exceed its end states' where the chunk itself is beyond them. */
 void tao_refproc_set_limits(tao_refproc_state_t *s, const double qd_max[TAO_KIN_NJ],
                             const double qdd_max[TAO_KIN_NJ]);
 
