@@ -441,8 +441,9 @@ TEST_P(CoreRobotStop, TheCommandFollowsTheFrozenArmAndResumesWithoutAJump) {
   h.frozen = false;
   const size_t resume_at = h.log.size();
   h.Step(nullptr, TAO_CMD_ENABLE | TAO_CMD_CLEAR_FAULT);
-  EXPECT_NE(h.out.mode, TAO_MODE_FAULT);  // HOLD, and RUN on the same cycle when a fresh chunk is there
+  EXPECT_EQ(h.out.mode, TAO_MODE_HOLD);  // a reset never restarts motion (safety.h: await_enable_edge)
   EXPECT_EQ(h.out.faults_latched, 0u);
+  run(1, 0, nullptr);  // the operator gives ENABLE anew
   run(600, TAO_CMD_ENABLE, nullptr);
   EXPECT_EQ(h.out.mode, TAO_MODE_RUN);
   // from the frozen pose at rest, every step within the limiter's bounds: no jump
@@ -734,7 +735,7 @@ TEST(CoreCycle, AGainChangeOnACycleWithABadTimeIsRefusedUnread) {
   EXPECT_EQ(h.out.tel.gains_result, TAO_GAINS_REJECT_TIME);
   EXPECT_TRUE(h.out.faults & TAO_FAULT_TIME);
   EXPECT_TRUE(h.out.faults & TAO_FAULT_GAINS_REJECTED);
-  EXPECT_EQ(h.out.fault_count[15], 1u);
+  EXPECT_EQ(FaultCount(h.out, TAO_FAULT_GAINS_REJECTED), 1u);
   EXPECT_EQ(std::memcmp(&h.core.p, &p0, sizeof p0), 0) << "nothing of it in force";
   EXPECT_EQ(h.out.tel.gains_seq, -1);
   h.Step(nullptr, 0, [&](tao_core_input_t *in) { in->gains = &g; });

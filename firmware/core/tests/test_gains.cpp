@@ -99,7 +99,7 @@ TEST(Gains, ApplyKeepsTheAdmittanceStateAndMatchesAFreshDiscretization) {
     e[i] = s.e[i];
     ed[i] = s.e_dot[i];
   }
-  tao_gate_params_t gp = {0.5, 0.0, 0.5};
+  tao_gate_params_t gp = {0.5, 0.0, 0.5, TAO_GATE_RECOVERY_PAPER};
   tao_gate_state_t gate;
   ASSERT_EQ(tao_gate_init(&gate, &gp, kDt), 0);
   tao_gains_apply(&b, &s, &gate);
@@ -116,7 +116,7 @@ TEST(Gains, ApplyKeepsTheAdmittanceStateAndMatchesAFreshDiscretization) {
 }
 
 TEST(Gains, ApplyKeepsARunningBlendAndChangesOnlyItsRate) {
-  tao_gate_params_t gp = {0.5, 0.0, 0.5};
+  tao_gate_params_t gp = {0.5, 0.0, 0.5, TAO_GATE_RECOVERY_PAPER};
   tao_gate_state_t gate;
   ASSERT_EQ(tao_gate_init(&gate, &gp, kDt), 0);
   const double q_pos[TAO_KIN_NJ] = {0}, q_prev[TAO_KIN_NJ] = {0.1, 0, 0, 0, 0, 0, 0};

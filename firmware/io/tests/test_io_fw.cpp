@@ -8,8 +8,9 @@
 #include "tao/io_replay_fields.h"
 
 TEST(IoFw, ReplayFieldTableCoversTheWholeCoreOutput) {
-  // Only alignment padding may be uncovered: at most 4 bytes after an odd count of 4-byte fields.
-  EXPECT_LE(io_replay_uncovered_bytes(), 8u) << "a field was added to tao_core_output_t: add it to io_replay_fields.c";
+  // Only alignment padding may be uncovered: 4 bytes after each odd run of 4-byte fields before an 8-byte one
+  // (fault_count[15] | tel, tel.rezero_active | T_tool, tel.gains_result | gains_seq, robot_stopped | the end).
+  EXPECT_LE(io_replay_uncovered_bytes(), 16u) << "a field was added to tao_core_output_t: add it to io_replay_fields.c";
 }
 
 TEST(IoFw, ADivergenceIsNamedByFieldAndElement) {
