@@ -13,13 +13,15 @@ add_library(tao_sim_core STATIC
   src/model.cpp
   src/contact.cpp
   src/servo.cpp
+  src/gripper.cpp
   src/ft_sensor.cpp
   src/scene.cpp
   src/sim.cpp
   src/variant.cpp
   src/tasks/task.cpp
   src/tasks/pump.cpp
-  src/tasks/wipe.cpp)
+  src/tasks/wipe.cpp
+  src/tasks/blind_box.cpp)
 target_include_directories(tao_sim_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_include_directories(tao_sim_core SYSTEM PRIVATE ${TAO_URDFDOM_INCLUDE})
 # dDOUBLE explicitly: the package's pkg-config carries no flag, its precision.h defaults to double.

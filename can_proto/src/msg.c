@@ -161,6 +161,35 @@ int tao_can_encode_wrench(tao_e2e_tx_t *tx, const tao_can_wrench_t *m, struct ca
   return finish(tx, G1_ARM_WRENCH_FRAME_ID, g1_arm_wrench_pack(f->data, &raw, sizeof(f->data)), e.clamped, f);
 }
 
+int tao_can_encode_gripper_cmd(tao_e2e_tx_t *tx, const tao_can_gripper_cmd_t *m, struct canfd_frame *f) {
+  if (!tx || !m || !f || m->mode > TAO_CAN_GRIP_HOLD) return TAO_CAN_MSG_EINVAL;
+  struct g1_arm_gripper_cmd_t raw;
+  g1_arm_gripper_cmd_init(&raw);
+  enc_flags_t e = {0, 0};
+  raw.grip_cmd_cycle = m->cycle;
+  raw.grip_cmd_mode = m->mode;
+  PUT(uint16_t, gripper_cmd, GRIPPER_CMD, grip_opening_cmd, GRIP_OPENING_CMD, m->opening_m)
+  if (e.bad) return TAO_CAN_MSG_EINVAL;
+  memset(f, 0, sizeof(*f));
+  return finish(tx, G1_ARM_GRIPPER_CMD_FRAME_ID, g1_arm_gripper_cmd_pack(f->data, &raw, sizeof(f->data)),
+                e.clamped, f);
+}
+
+int tao_can_encode_gripper_state(tao_e2e_tx_t *tx, const tao_can_gripper_state_t *m, struct canfd_frame *f) {
+  if (!tx || !m || !f) return TAO_CAN_MSG_EINVAL;
+  struct g1_arm_gripper_state_t raw;
+  g1_arm_gripper_state_init(&raw);
+  enc_flags_t e = {0, 0};
+  raw.grip_state_cycle = m->cycle;
+  raw.grip_status = m->status;
+  PUT(uint16_t, gripper_state, GRIPPER_STATE, grip_opening, GRIP_OPENING, m->opening_m)
+  PUT(int16_t, gripper_state, GRIPPER_STATE, grip_force, GRIP_FORCE, m->force_N)
+  if (e.bad) return TAO_CAN_MSG_EINVAL;
+  memset(f, 0, sizeof(*f));
+  return finish(tx, G1_ARM_GRIPPER_STATE_FRAME_ID, g1_arm_gripper_state_pack(f->data, &raw, sizeof(f->data)),
+                e.clamped, f);
+}
+
 /* Per-node messages: the same layout under one ID per sender (two senders may never share an ID on CAN). */
 #define ENCODE_PER_NODE(lc, UC, FILL)                                                              \
   if (from == TAO_CAN_NODE_FW) {                                                                   \
@@ -280,6 +309,32 @@ static int decode_wrench(const struct canfd_frame *f, tao_can_msg_t *m) {
   return 1;
 }
 
+static int decode_gripper_cmd(const struct canfd_frame *f, tao_can_msg_t *m) {
+  struct g1_arm_gripper_cmd_t r;
+  if (g1_arm_gripper_cmd_unpack(&r, f->data, f->len) != 0) return 0;
+  if (!(r.grip_cmd_mode <= TAO_CAN_GRIP_HOLD && g1_arm_gripper_cmd_grip_opening_cmd_is_in_range(r.grip_opening_cmd)))
+    return 0;
+  tao_can_gripper_cmd_t *o = CLEARED(m, gripper_cmd);
+  o->cycle = r.grip_cmd_cycle;
+  o->mode = r.grip_cmd_mode;
+  o->opening_m = g1_arm_gripper_cmd_grip_opening_cmd_decode(r.grip_opening_cmd);
+  return 1;
+}
+
+static int decode_gripper_state(const struct canfd_frame *f, tao_can_msg_t *m) {
+  struct g1_arm_gripper_state_t r;
+  if (g1_arm_gripper_state_unpack(&r, f->data, f->len) != 0) return 0;
+  if (!(g1_arm_gripper_state_grip_opening_is_in_range(r.grip_opening) &&
+        g1_arm_gripper_state_grip_force_is_in_range(r.grip_force)))
+    return 0;
+  tao_can_gripper_state_t *o = CLEARED(m, gripper_state);
+  o->cycle = r.grip_state_cycle;
+  o->status = r.grip_status;
+  o->opening_m = g1_arm_gripper_state_grip_opening_decode(r.grip_opening);
+  o->force_N = g1_arm_gripper_state_grip_force_decode(r.grip_force);
+  return 1;
+}
+
 /* Per-node messages: the same layout under one ID per sender. OK is the check on the raw struct r. */
 #define DECODE_PER_NODE(lc, node_lc, member, OK, FILL)                                                  \
   static int decode_##lc##_##node_lc(const struct canfd_frame *f, tao_can_msg_t *m) {                  \
@@ -313,6 +368,8 @@ tao_e2e_status_t tao_can_decode(tao_e2e_rx_t *rx, const struct canfd_frame *f, t
     case TAO_CAN_IDX_JOINT_CMD: ok = decode_joint_cmd(f, m); break;
     case TAO_CAN_IDX_JOINT_STATE: node = TAO_CAN_NODE_ROBOT; ok = decode_joint_state(f, m); break;
     case TAO_CAN_IDX_WRENCH: node = TAO_CAN_NODE_ROBOT; ok = decode_wrench(f, m); break;
+    case TAO_CAN_IDX_GRIPPER_CMD: ok = decode_gripper_cmd(f, m); break;
+    case TAO_CAN_IDX_GRIPPER_STATE: node = TAO_CAN_NODE_ROBOT; ok = decode_gripper_state(f, m); break;
     case TAO_CAN_IDX_ESTOP_FW: ok = decode_estop_fw(f, m); break;
     case TAO_CAN_IDX_ESTOP_ROBOT: node = TAO_CAN_NODE_ROBOT; ok = decode_estop_robot(f, m); break;
     case TAO_CAN_IDX_FAULT_FW: ok = decode_fault_fw(f, m); break;

@@ -5,6 +5,8 @@
  *   enc joint_cmd <cycle> <mode> <q1..q7>
  *   enc joint_state <cycle> <status1..7> <q1..7> <qd1..7> <tau1..7>
  *   enc wrench <cycle> <status> <fx fy fz> <tx ty tz>
+ *   enc gripper_cmd <cycle> <mode> <opening>
+ *   enc gripper_state <cycle> <status> <opening> <force>
  *   enc estop <fw|robot> <active> <reason>
  *   enc fault <fw|robot> <code> <joint> <active>
  *   enc heartbeat <fw|robot> <state> <uptime_ms>
@@ -84,6 +86,19 @@ int main(void) {
       for (int i = 0; i < 3; ++i) m.force_sensor_N[i] = d(&save);
       for (int i = 0; i < 3; ++i) m.torque_sensor_Nm[i] = d(&save);
       rc = tao_can_encode_wrench(&tx, &m, &f);
+    } else if (strcmp(msg, "gripper_cmd") == 0) {
+      tao_can_gripper_cmd_t m;
+      m.cycle = (uint8_t)u(&save);
+      m.mode = (uint8_t)u(&save);
+      m.opening_m = d(&save);
+      rc = tao_can_encode_gripper_cmd(&tx, &m, &f);
+    } else if (strcmp(msg, "gripper_state") == 0) {
+      tao_can_gripper_state_t m;
+      m.cycle = (uint8_t)u(&save);
+      m.status = (uint8_t)u(&save);
+      m.opening_m = d(&save);
+      m.force_N = d(&save);
+      rc = tao_can_encode_gripper_state(&tx, &m, &f);
     } else {
       const char *who = strtok_r(NULL, " \t\n", &save);
       if (!who || !node_of(who, &node)) {

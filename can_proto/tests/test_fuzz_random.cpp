@@ -33,7 +33,7 @@ const unsigned kLens[16] = {0, 1, 2, 3, 4, 5, 6, 7, 8, 12, 16, 20, 24, 32, 48, 6
 // One valid frame of a random message (values drawn a little beyond the ranges, so clamping is exercised).
 void valid_frame(SplitMix64 &r, tao_e2e_tx_t &tx, canfd_frame &f) {
   const tao_can_node_t node = r.below(2) ? TAO_CAN_NODE_FW : TAO_CAN_NODE_ROBOT;
-  switch (r.below(7)) {
+  switch (r.below(9)) {
     case 0: {
       tao_can_sync_t m{static_cast<uint32_t>(r.next()), static_cast<uint8_t>(r.below(2))};
       ASSERT_EQ(tao_can_encode_sync(&tx, &m, &f), TAO_CAN_MSG_OK);
@@ -76,6 +76,17 @@ void valid_frame(SplitMix64 &r, tao_e2e_tx_t &tx, canfd_frame &f) {
       ASSERT_EQ(tao_can_encode_fault(&tx, node, &m, &f), TAO_CAN_MSG_OK);
       break;
     }
+    case 6: {
+      tao_can_gripper_cmd_t m{static_cast<uint8_t>(r.next()), static_cast<uint8_t>(r.below(3)), r.uniform(-0.01, 0.13)};
+      ASSERT_GE(tao_can_encode_gripper_cmd(&tx, &m, &f), 0);
+      break;
+    }
+    case 7: {
+      tao_can_gripper_state_t m{static_cast<uint8_t>(r.next()), static_cast<uint8_t>(r.next()), r.uniform(-0.01, 0.13),
+                                r.uniform(-210, 210)};
+      ASSERT_GE(tao_can_encode_gripper_state(&tx, &m, &f), 0);
+      break;
+    }
     default: {
       tao_can_heartbeat_t m{static_cast<uint8_t>(r.below(5)), static_cast<uint32_t>(r.next())};
       ASSERT_EQ(tao_can_encode_heartbeat(&tx, node, &m, &f), TAO_CAN_MSG_OK);
@@ -100,6 +111,12 @@ void expect_sane(const tao_can_msg_t &m) {
       ASSERT_TRUE(std::fabs(m.u.wrench.force_sensor_N[i]) <= 500.0 + 1e-9);
       ASSERT_TRUE(std::fabs(m.u.wrench.torque_sensor_Nm[i]) <= 50.0 + 1e-9);
     }
+  } else if (m.index == TAO_CAN_IDX_GRIPPER_CMD) {
+    ASSERT_TRUE(m.u.gripper_cmd.opening_m >= 0.0 && m.u.gripper_cmd.opening_m <= 0.12 + 1e-9);
+    ASSERT_LE(m.u.gripper_cmd.mode, 2);
+  } else if (m.index == TAO_CAN_IDX_GRIPPER_STATE) {
+    ASSERT_TRUE(m.u.gripper_state.opening_m >= 0.0 && m.u.gripper_state.opening_m <= 0.12 + 1e-9);
+    ASSERT_TRUE(std::fabs(m.u.gripper_state.force_N) <= 200.0 + 1e-9);
   }
 }
 

@@ -55,6 +55,58 @@ TEST(CanMsg, JointCommandRoundTripsAtTheRangeEndsAndClampsBeyond) {
   EXPECT_NEAR(m.u.joint_cmd.q_cmd_rad[1], -3.2, half_step(kQStep));
 }
 
+TEST(CanMsg, GripperCommandAndStateRoundTripAtTheRangeEndsAndClampBeyond) {
+  Bus b;
+  constexpr double kOpenStep = 1e-5, kGripForceStep = 1e-2;
+  for (double opening : {0.0, 0.1, 0.12, 0.03456}) {
+    tao_can_gripper_cmd_t cmd{0x10, TAO_CAN_GRIP_POSITION, opening};
+    canfd_frame f{};
+    ASSERT_EQ(tao_can_encode_gripper_cmd(&b.tx, &cmd, &f), TAO_CAN_MSG_OK);
+    EXPECT_EQ(f.can_id, G1_ARM_GRIPPER_CMD_FRAME_ID);
+    EXPECT_EQ(f.len, G1_ARM_GRIPPER_CMD_LENGTH);
+    tao_can_msg_t m{};
+    ASSERT_EQ(tao_can_decode(&b.rx, &f, &m), TAO_E2E_OK);
+    ASSERT_EQ(m.index, TAO_CAN_IDX_GRIPPER_CMD);
+    EXPECT_EQ(m.u.gripper_cmd.cycle, 0x10);
+    EXPECT_EQ(m.u.gripper_cmd.mode, TAO_CAN_GRIP_POSITION);
+    EXPECT_NEAR(m.u.gripper_cmd.opening_m, opening, half_step(kOpenStep));
+  }
+  for (double sign : {-1.0, 1.0}) {
+    tao_can_gripper_state_t st{200, TAO_CAN_GRIP_VALID | TAO_CAN_GRIP_OBJECT, sign > 0 ? 0.12 : 0.0, sign * 200.0};
+    canfd_frame f{};
+    ASSERT_EQ(tao_can_encode_gripper_state(&b.tx, &st, &f), TAO_CAN_MSG_OK);
+    EXPECT_EQ(f.len, G1_ARM_GRIPPER_STATE_LENGTH);
+    tao_can_msg_t m{};
+    ASSERT_EQ(tao_can_decode(&b.rx, &f, &m), TAO_E2E_OK);
+    ASSERT_EQ(m.index, TAO_CAN_IDX_GRIPPER_STATE);
+    EXPECT_EQ(m.node, TAO_CAN_NODE_ROBOT);
+    EXPECT_EQ(m.u.gripper_state.cycle, 200);
+    EXPECT_EQ(m.u.gripper_state.status, TAO_CAN_GRIP_VALID | TAO_CAN_GRIP_OBJECT);
+    EXPECT_NEAR(m.u.gripper_state.opening_m, st.opening_m, half_step(kOpenStep));
+    EXPECT_NEAR(m.u.gripper_state.force_N, st.force_N, half_step(kGripForceStep));
+  }
+  // Beyond the range (a negative opening, a unit error in mm): clamped and reported; NaN and a bad mode refused.
+  tao_can_gripper_cmd_t cmd{0, TAO_CAN_GRIP_POSITION, -0.001};
+  canfd_frame f{};
+  ASSERT_EQ(tao_can_encode_gripper_cmd(&b.tx, &cmd, &f), TAO_CAN_MSG_CLAMPED);
+  tao_can_msg_t m{};
+  ASSERT_EQ(tao_can_decode(&b.rx, &f, &m), TAO_E2E_OK);
+  EXPECT_EQ(m.u.gripper_cmd.opening_m, 0.0);
+  cmd.opening_m = 80.0;
+  ASSERT_EQ(tao_can_encode_gripper_cmd(&b.tx, &cmd, &f), TAO_CAN_MSG_CLAMPED);
+  ASSERT_EQ(tao_can_decode(&b.rx, &f, &m), TAO_E2E_OK);
+  EXPECT_NEAR(m.u.gripper_cmd.opening_m, 0.12, half_step(kOpenStep));
+  canfd_frame before = f;
+  cmd.opening_m = NAN;
+  EXPECT_EQ(tao_can_encode_gripper_cmd(&b.tx, &cmd, &f), TAO_CAN_MSG_EINVAL);
+  cmd.opening_m = 0.05;
+  cmd.mode = 3;
+  EXPECT_EQ(tao_can_encode_gripper_cmd(&b.tx, &cmd, &f), TAO_CAN_MSG_EINVAL);
+  tao_can_gripper_state_t st{0, 0, 0.05, INFINITY};
+  EXPECT_EQ(tao_can_encode_gripper_state(&b.tx, &st, &f), TAO_CAN_MSG_EINVAL);
+  EXPECT_EQ(std::memcmp(&f, &before, sizeof(f)), 0);
+}
+
 TEST(CanMsg, NonFiniteOrBadEnumsAreRefusedAndTheFrameIsUntouched) {
   Bus b;
   tao_can_joint_cmd_t cmd{};

@@ -1,6 +1,6 @@
 # firmware/core: the pure C11 control core, one file per stage (ftcomp, admittance, gate, refproc, safety) and
 # the cycle (core.c). No I/O, no clock, no heap after init, no global mutable state.
-set(TAO_CORE_SOURCES src/ftcomp.c src/admittance.c src/gate.c src/refproc.c src/safety.c src/core.c)
+set(TAO_CORE_SOURCES src/ftcomp.c src/admittance.c src/gate.c src/refproc.c src/safety.c src/gripper.c src/core.c)
 
 add_library(tao_core_obj OBJECT ${TAO_CORE_SOURCES})
 target_include_directories(tao_core_obj PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include

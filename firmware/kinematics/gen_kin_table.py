@@ -6,7 +6,10 @@ For every arm (right, left) and tool (none, gripper, peeler, eraser, knife) one 
   joint[0..6]      origin, axis, limits of idx.._<arm>_arm_joint1..7, in chain order
   T_flange_sensor  <arm>_ft_sensor_joint
   T_sensor_tool    <arm>_tool_mount_joint * <tool>_body_joint * <tool>_tcp_joint (identity for no tool)
-  tool_inertial    adapter plate + tool body, combined about their common CoM, in the sensor frame
+  tool_inertial    adapter plate + every link of the tool (a gripper's fingers at q = 0, closed: they move
+                   symmetrically, so the CoM is the same at any opening), about their CoM, in the sensor frame
+  gripper          the tool's prismatic (finger) joints: opening_max = sum of their upper limits, rate_max =
+                   sum of their velocity limits, force_max = the smallest effort limit; zeros without fingers
 
     gen_kin_table.py --robot urdf/g1_dual_arm.urdf --tools urdf/tools -o <build>/generated/tao_kin_table.h
 """
@@ -124,16 +127,26 @@ def chain(robot, tools_dir, arm, tool):
     R = T_sensor_mount[:3, :3]
     parts = [(m, T_sensor_mount[:3, :3] @ c + T_sensor_mount[:3, 3], R @ I @ R.T)]
     T_sensor_tool = np.eye(4)
+    gripper = (0.0, 0.0, 0.0)
     if tool != "none":
         tu = Urdf(os.path.join(tools_dir, f"{tool}.urdf"))
-        T_mount_body = origin_T(tu.joint(f"{tool}_body_joint"))
-        T_sensor_body = T_sensor_mount @ T_mount_body
-        mb, cb, Ib = tu.inertial(f"{tool}_body_link")
-        Rb = T_sensor_body[:3, :3]
-        parts.append((mb, Rb @ cb + T_sensor_body[:3, 3], Rb @ Ib @ Rb.T))
-        T_sensor_tool = T_sensor_body @ origin_T(tu.joint(f"{tool}_tcp_joint"))
+        for link in tu.links:  # every link of the tool at q = 0, in the sensor frame
+            if link == "tool_mount_link":
+                continue
+            T = T_sensor_mount
+            for j in tu.chain_to(link, "tool_mount_link"):
+                T = T @ origin_T(j)
+            ml, cl, Il = tu.inertial(link)
+            if ml > 0.0:
+                R = T[:3, :3]
+                parts.append((ml, R @ cl + T[:3, 3], R @ Il @ R.T))
+        T_sensor_tool = T_sensor_mount @ origin_T(tu.joint(f"{tool}_body_joint")) @ origin_T(tu.joint(f"{tool}_tcp_joint"))
+        fingers = [j.find("limit") for j in tu.joints.values() if j.get("type") == "prismatic"]
+        if fingers:
+            gripper = (sum(float(l.get("upper")) for l in fingers), sum(float(l.get("velocity")) for l in fingers),
+                       min(float(l.get("effort")) for l in fingers))
     return dict(T_base_armbase=T_base_armbase, joints=joints, T_flange_sensor=T_flange_sensor,
-                T_sensor_tool=T_sensor_tool, inertial=combine(parts))
+                T_sensor_tool=T_sensor_tool, inertial=combine(parts), gripper=gripper)
 
 
 def c_num(x):
@@ -174,7 +187,8 @@ def emit(robot, tools_dir, sources):
                        f"      {{{js}}},\n"
                        f"      {c_pose(ch['T_flange_sensor'])},\n"
                        f"      {c_pose(ch['T_sensor_tool'])},\n"
-                       f"      {inert}}},")
+                       f"      {inert},\n"
+                       f"      {c_list(ch['gripper'])}}},")
         out.append("  },")
     out += ["};", "", "#endif /* TAO_KIN_TABLE_H */", ""]
     return "\n".join(out)

@@ -123,6 +123,9 @@ struct Publisher {
       o[i].pump_force = objs[i].pump_force;
       o[i].ink_left = objs[i].ink_left;
       for (int k = 0; k < 4; ++k) o[i].ink_box[k] = objs[i].ink_box[k];
+      o[i].can_full = static_cast<int8_t>(objs[i].can_full);
+      o[i].in_bin = objs[i].in_bin;
+      o[i].grasped = objs[i].grasped;
     }
     tao_sim_truth_t m{};
     m.utime = static_cast<int64_t>(s.time_s() * 1e6 + 0.5);
@@ -142,6 +145,9 @@ struct Publisher {
     m.missed_cycles = s.missed_cycles();
     m.task_contact = s.task() && s.task()->contact();
     m.task_value = s.task() ? s.task()->outcome().value : 0.0;
+    m.gripper_opening = s.gripper().present() ? s.gripper().opening() : 0.0;
+    m.gripper_force = s.gripper().present() ? s.gripper().force() : 0.0;
+    m.grasped_object = s.gripper().grasped();
     m.num_objects = static_cast<int32_t>(o.size());
     m.objects = o.data();
     tao_sim_truth_t_publish(lcm, "TAO_SIM_TRUTH", &m);

@@ -208,13 +208,15 @@ bool Tree::graft(const Tree& tool, const std::string& prefix, std::string* err) 
   return true;
 }
 
-std::vector<Pose> Model::fk(const std::vector<double>& q) const {
+std::vector<Pose> Model::fk(const std::vector<double>& q, const std::vector<double>& fingers) const {
   std::vector<double> qj(tree_.joints.size(), 0.0);
   for (const auto& [name, v] : opt_.locked) {
     const int j = tree_.joint_index(name);
     if (j >= 0) qj[static_cast<size_t>(j)] = v;
   }
   for (size_t i = 0; i < act_.size() && i < q.size(); ++i) qj[static_cast<size_t>(act_[i].tree_joint)] = q[i];
+  for (size_t i = 0; i < fingers_.size() && i < fingers.size(); ++i)
+    qj[static_cast<size_t>(fingers_[i].tree_joint)] = fingers[i];
   std::vector<Pose> T(tree_.links.size(), Pose::Identity());
   // Links are stored parents-first (depth-first load, grafts appended after their mount).
   for (size_t li = 0; li < tree_.links.size(); ++li) {
@@ -233,10 +235,12 @@ bool Model::build(dWorldID world, dSpaceID space, const Tree& tree, const ModelO
   tree_ = tree;
   opt_ = opt;
   const size_t nl = tree_.links.size();
-  // Which joints split bodies.
+  // Which joints split bodies: the actuated ones and a gripper's fingers.
   std::vector<int> act_of_joint(tree_.joints.size(), -1);
   act_.clear();
   act_.reserve(opt.actuated.size());  // feedback structs must not move once ODE points at them
+  fingers_.clear();
+  fingers_.reserve(opt.fingers.size());
   for (const auto& name : opt.actuated) {
     const int j = tree_.joint_index(name);
     if (j < 0) return fail(err, "actuated joint '" + name + "' not in the URDF");
@@ -246,6 +250,16 @@ bool Model::build(dWorldID world, dSpaceID space, const Tree& tree, const ModelO
     ActJoint a;
     a.tree_joint = j;
     act_.push_back(a);
+  }
+  for (const auto& name : opt.fingers) {
+    const int j = tree_.joint_index(name);
+    if (j < 0) return fail(err, "finger joint '" + name + "' not in the URDF");
+    if (tree_.joints[static_cast<size_t>(j)].type != JointType::kPrismatic || act_of_joint[static_cast<size_t>(j)] >= 0)
+      return fail(err, "finger joint '" + name + "' must be a prismatic joint that is not an arm joint");
+    act_of_joint[static_cast<size_t>(j)] = static_cast<int>(opt.actuated.size() + fingers_.size());
+    ActJoint a;
+    a.tree_joint = j;
+    fingers_.push_back(a);
   }
   int ft = -1;
   if (!opt.ft_joint.empty()) {
@@ -314,6 +328,11 @@ bool Model::build(dWorldID world, dSpaceID space, const Tree& tree, const ModelO
   // Collision primitives: on their body, or static in the world for the torso.
   geoms_.clear();
   geom_is_tool_.clear();
+  geom_finger_.clear();
+  std::vector<int> finger_of_body(bodies_.size(), -1);
+  for (size_t f = 0; f < fingers_.size(); ++f)
+    finger_of_body[static_cast<size_t>(link_body_[static_cast<size_t>(tree_.joints[static_cast<size_t>(fingers_[f].tree_joint)].child)])] =
+        static_cast<int>(f);
   for (size_t li = 0; li < nl; ++li) {
     for (const auto& s : tree_.links[li].shapes) {
       dGeomID g = nullptr;
@@ -337,39 +356,12 @@ bool Model::build(dWorldID world, dSpaceID space, const Tree& tree, const ModelO
       }
       geoms_.push_back(g);
       geom_is_tool_.push_back(beyond_ft[li]);
+      geom_finger_.push_back(finger_of_body[static_cast<size_t>(link_body_[li])]);
     }
   }
   // Joints, at the q = 0 build pose (ODE takes it as the zero of each joint).
-  for (auto& a : act_) {
-    const auto& j = tree_.joints[static_cast<size_t>(a.tree_joint)];
-    a.child_body = link_body_[static_cast<size_t>(j.child)];
-    a.parent_body = link_body_[static_cast<size_t>(j.parent)];
-    dBodyID bc = bodies_[static_cast<size_t>(a.child_body)].body;
-    dBodyID bp = bodies_[static_cast<size_t>(a.parent_body)].body;
-    const Pose& Tj = T_world_link0_[static_cast<size_t>(j.child)];
-    const Eigen::Vector3d ax = Tj.linear() * j.axis;
-    const Eigen::Vector3d an = Tj.translation();
-    if (j.type == JointType::kRevolute) {
-      a.joint = dJointCreateHinge(world, nullptr);
-      dJointAttach(a.joint, bc, bp);
-      dJointSetHingeAnchor(a.joint, an.x(), an.y(), an.z());
-      dJointSetHingeAxis(a.joint, ax.x(), ax.y(), ax.z());
-      if (j.upper > j.lower) {
-        // ODE needs stops inside [-pi, pi] for hinges; set hi first so lo <= hi holds at every call.
-        dJointSetHingeParam(a.joint, dParamHiStop, std::min(j.upper, M_PI));
-        dJointSetHingeParam(a.joint, dParamLoStop, std::max(j.lower, -M_PI));
-      }
-    } else {
-      a.joint = dJointCreateSlider(world, nullptr);
-      dJointAttach(a.joint, bc, bp);
-      dJointSetSliderAxis(a.joint, ax.x(), ax.y(), ax.z());
-      if (j.upper > j.lower) {
-        dJointSetSliderParam(a.joint, dParamHiStop, j.upper);
-        dJointSetSliderParam(a.joint, dParamLoStop, j.lower);
-      }
-    }
-    dJointSetFeedback(a.joint, &a.feedback);
-  }
+  for (auto& a : act_) create_joint(world, &a);
+  for (auto& a : fingers_) create_joint(world, &a);
   ft_joint_ = nullptr;
   ft_link_ = -1;
   if (ft >= 0) {
@@ -387,14 +379,28 @@ bool Model::build(dWorldID world, dSpaceID space, const Tree& tree, const ModelO
       dJointSetFixed(ft_joint_);
       dJointSetFeedback(ft_joint_, &ft_feedback_);
     }
-    // What the sensor carries: every link of the tool side, in the sensor frame and in its body's frame.
+    // What the sensor carries: every link of the tool side, in the sensor frame (at q = 0: a gripper's fingers
+    // closed, symmetric), and per body in the body's frame: the tool part of the F/T body, and (Newton-Euler) the
+    // tool-side bodies of their own (fingers), each with its own acceleration.
     std::vector<std::pair<Pose, Inertial>> in_sensor, in_body;
     const Pose T_w_s = T_world_link0_[static_cast<size_t>(ft_link_)];
+    const int ne_body = ft_body ? -1 : ft_parent_body_;
+    ft_pieces_.clear();
     for (size_t li = 0; li < nl; ++li)
       if (beyond_ft[li]) {
         in_sensor.emplace_back(T_w_s.inverse() * T_world_link0_[li], tree_.links[li].inertial);
-        in_body.emplace_back(T_body_link_[li], tree_.links[li].inertial);
+        if (link_body_[li] == ne_body) in_body.emplace_back(T_body_link_[li], tree_.links[li].inertial);
       }
+    for (size_t bi = 1; ne_body > 0 && bi < bodies_.size(); ++bi) {
+      if (static_cast<int>(bi) == ne_body || !beyond_ft[static_cast<size_t>(bodies_[bi].root_link)]) continue;
+      std::vector<std::pair<Pose, Inertial>> parts;
+      for (size_t li = 0; li < nl; ++li)
+        if (link_body_[li] == static_cast<int>(bi)) parts.emplace_back(T_body_link_[li], tree_.links[li].inertial);
+      ToolPiece piece;
+      piece.body = static_cast<int>(bi);
+      piece.in_body = combine_inertials(parts);
+      ft_pieces_.push_back(piece);
+    }
     tool_inertial_sensor_ = combine_inertials(in_sensor);
     tool_inertial_body_ = combine_inertials(in_body);
     dVector3 g;
@@ -404,31 +410,61 @@ bool Model::build(dWorldID world, dSpaceID space, const Tree& tree, const ModelO
   return true;
 }
 
-double Model::q(int i) const {
-  const auto& a = act_[static_cast<size_t>(i)];
+void Model::create_joint(dWorldID world, ActJoint* a) {
+  const auto& j = tree_.joints[static_cast<size_t>(a->tree_joint)];
+  a->child_body = link_body_[static_cast<size_t>(j.child)];
+  a->parent_body = link_body_[static_cast<size_t>(j.parent)];
+  dBodyID bc = bodies_[static_cast<size_t>(a->child_body)].body;
+  dBodyID bp = bodies_[static_cast<size_t>(a->parent_body)].body;
+  const Pose& Tj = T_world_link0_[static_cast<size_t>(j.child)];
+  const Eigen::Vector3d ax = Tj.linear() * j.axis;
+  const Eigen::Vector3d an = Tj.translation();
+  if (j.type == JointType::kRevolute) {
+    a->joint = dJointCreateHinge(world, nullptr);
+    dJointAttach(a->joint, bc, bp);
+    dJointSetHingeAnchor(a->joint, an.x(), an.y(), an.z());
+    dJointSetHingeAxis(a->joint, ax.x(), ax.y(), ax.z());
+    if (j.upper > j.lower) {
+      // ODE needs stops inside [-pi, pi] for hinges; set hi first so lo <= hi holds at every call.
+      dJointSetHingeParam(a->joint, dParamHiStop, std::min(j.upper, M_PI));
+      dJointSetHingeParam(a->joint, dParamLoStop, std::max(j.lower, -M_PI));
+    }
+  } else {
+    a->joint = dJointCreateSlider(world, nullptr);
+    dJointAttach(a->joint, bc, bp);
+    dJointSetSliderAxis(a->joint, ax.x(), ax.y(), ax.z());
+    if (j.upper > j.lower) {
+      dJointSetSliderParam(a->joint, dParamHiStop, j.upper);
+      dJointSetSliderParam(a->joint, dParamLoStop, j.lower);
+    }
+  }
+  dJointSetFeedback(a->joint, &a->feedback);
+}
+
+double Model::joint_position(const ActJoint& a) {
   return dJointGetType(a.joint) == dJointTypeHinge ? dJointGetHingeAngle(a.joint) : dJointGetSliderPosition(a.joint);
 }
 
-double Model::qd(int i) const {
-  const auto& a = act_[static_cast<size_t>(i)];
+double Model::joint_rate(const ActJoint& a) {
   return dJointGetType(a.joint) == dJointTypeHinge ? dJointGetHingeAngleRate(a.joint)
                                                    : dJointGetSliderPositionRate(a.joint);
 }
 
 void Model::capture_joint_frames() {
-  for (auto& a : act_) {
-    dVector3 ax, an{0, 0, 0, 0};
-    if (dJointGetType(a.joint) == dJointTypeHinge) {
-      dJointGetHingeAxis(a.joint, ax);
-      dJointGetHingeAnchor(a.joint, an);
-    } else {
-      dJointGetSliderAxis(a.joint, ax);
+  for (auto* joints : {&act_, &fingers_})
+    for (auto& a : *joints) {
+      dVector3 ax, an{0, 0, 0, 0};
+      if (dJointGetType(a.joint) == dJointTypeHinge) {
+        dJointGetHingeAxis(a.joint, ax);
+        dJointGetHingeAnchor(a.joint, an);
+      } else {
+        dJointGetSliderAxis(a.joint, ax);
+      }
+      const dReal* p = dBodyGetPosition(dJointGetBody(a.joint, 0));
+      a.axis = Eigen::Vector3d(ax[0], ax[1], ax[2]);
+      a.anchor = Eigen::Vector3d(an[0], an[1], an[2]);
+      a.p_child = Eigen::Vector3d(p[0], p[1], p[2]);
     }
-    const dReal* p = dBodyGetPosition(dJointGetBody(a.joint, 0));
-    a.axis = Eigen::Vector3d(ax[0], ax[1], ax[2]);
-    a.anchor = Eigen::Vector3d(an[0], an[1], an[2]);
-    a.p_child = Eigen::Vector3d(p[0], p[1], p[2]);
-  }
   if (has_ft() && !ft_joint_) {
     const dBodyID b = bodies_[static_cast<size_t>(ft_parent_body_)].body;
     const dReal* v = dBodyGetLinearVel(b);
@@ -436,11 +472,18 @@ void Model::capture_joint_frames() {
     ft_body_pose0_ = pose_from_body(b);
     ft_body_v0_ = Eigen::Vector3d(v[0], v[1], v[2]);
     ft_body_w0_ = Eigen::Vector3d(w[0], w[1], w[2]);
+    for (auto& piece : ft_pieces_) {
+      const dBodyID pb = bodies_[static_cast<size_t>(piece.body)].body;
+      const dReal* pv = dBodyGetLinearVel(pb);
+      const dReal* pw = dBodyGetAngularVel(pb);
+      piece.pose0 = pose_from_body(pb);
+      piece.v0 = Eigen::Vector3d(pv[0], pv[1], pv[2]);
+      piece.w0 = Eigen::Vector3d(pw[0], pw[1], pw[2]);
+    }
   }
 }
 
-double Model::tau(int i) const {
-  const auto& a = act_[static_cast<size_t>(i)];
+double Model::joint_effort(const ActJoint& a) {
   const Eigen::Vector3d f(a.feedback.f1[0], a.feedback.f1[1], a.feedback.f1[2]);
   if (dJointGetType(a.joint) == dJointTypeHinge) {
     // t1 is about body 1's CoM; move it to the anchor, keep the axial part (constraint torques are normal to it).
@@ -450,8 +493,8 @@ double Model::tau(int i) const {
   return a.axis.dot(f);
 }
 
-void Model::set_configuration(const std::vector<double>& q) {
-  const std::vector<Pose> T = fk(q);
+void Model::set_configuration(const std::vector<double>& q, const std::vector<double>& fingers) {
+  const std::vector<Pose> T = fk(q, fingers);
   for (size_t bi = 1; bi < bodies_.size(); ++bi) {
     const int rl = bodies_[bi].root_link;
     const Pose T_w_body = T[static_cast<size_t>(rl)] * T_body_link_[static_cast<size_t>(rl)].inverse();
@@ -499,8 +542,25 @@ void Model::ft_wrench(const Eigen::Vector3d& f_contact_w, const Eigen::Vector3d&
     const Eigen::Matrix3d I_c = R * tool.inertia * R.transpose();
     // Newton-Euler of the tool side: m a_c = m g + F_contact + F_link7, I_c alpha + w x I_c w = moments
     // about c of the contacts and of link 7. The sensor reads what the tool applies to link 7: -F_link7.
-    const Eigen::Vector3d f_link7 = tool.mass * (a_c - gravity_w_) - f_contact_w;
-    const Eigen::Vector3d m_link7_c = I_c * alpha + om.cross(I_c * om) - (m_contact_w - c.cross(f_contact_w));
+    Eigen::Vector3d f_link7 = tool.mass * (a_c - gravity_w_) - f_contact_w;
+    Eigen::Vector3d m_link7_c = I_c * alpha + om.cross(I_c * om) - (m_contact_w - c.cross(f_contact_w));
+    for (const ToolPiece& piece : ft_pieces_) {
+      // A finger: the same equations for its own body and its own step accelerations, summed about c (the
+      // slider between it and the housing is internal to the tool side and drops out).
+      const dBodyID pb = bodies_[static_cast<size_t>(piece.body)].body;
+      const dReal* pv = dBodyGetLinearVel(pb);
+      const dReal* pw = dBodyGetAngularVel(pb);
+      const Eigen::Vector3d ap = (Eigen::Vector3d(pv[0], pv[1], pv[2]) - piece.v0) / h_s;
+      const Eigen::Vector3d alp = (Eigen::Vector3d(pw[0], pw[1], pw[2]) - piece.w0) / h_s;
+      const Eigen::Matrix3d& Rp = piece.pose0.linear();
+      const Eigen::Vector3d rp = Rp * piece.in_body.com;
+      const Eigen::Vector3d cp = piece.pose0.translation() + rp;
+      const Eigen::Vector3d a_cp = ap + alp.cross(rp) + piece.w0.cross(piece.w0.cross(rp));
+      const Eigen::Matrix3d I_cp = Rp * piece.in_body.inertia * Rp.transpose();
+      const Eigen::Vector3d f_p = piece.in_body.mass * (a_cp - gravity_w_);
+      f_link7 += f_p;
+      m_link7_c += (cp - c).cross(f_p) + I_cp * alp + piece.w0.cross(I_cp * piece.w0);
+    }
     T_w_s = ft_body_pose0_ * T_body_link_[static_cast<size_t>(ft_link_)];
     f = -f_link7;
     tau_s_w = -(m_link7_c + (c - T_w_s.translation()).cross(f_link7));
@@ -517,6 +577,16 @@ bool Model::is_tool_geom(dGeomID g) const {
   for (size_t i = 0; i < geoms_.size(); ++i)
     if (geoms_[i] == g) return geom_is_tool_[i] != 0;
   return false;
+}
+
+int Model::finger_of_geom(dGeomID g) const {
+  for (size_t i = 0; i < geoms_.size(); ++i)
+    if (geoms_[i] == g) return geom_finger_[i];
+  return -1;
+}
+
+dBodyID Model::tool_body() const {
+  return ft_link_ < 0 ? nullptr : bodies_[static_cast<size_t>(ft_child_body_)].body;
 }
 
 bool Model::is_robot_geom(dGeomID g) const { return std::find(geoms_.begin(), geoms_.end(), g) != geoms_.end(); }

@@ -64,6 +64,18 @@ void RobotBus::send_period(const Sim& sim, uint32_t k, bool lockstep) {
   tao_can_sync_t sync{k, static_cast<uint8_t>(lockstep ? TAO_CAN_SYNC_LOCKSTEP : TAO_CAN_SYNC_REALTIME)};
   send(tao_can_encode_sync(&tx_, &sync, &f), f);
 
+  if (k % 10 == 0 && sim.gripper().present()) {  // 100 Hz, before the 1 kHz feedback it is read with
+    const Gripper& g = sim.gripper();
+    tao_can_gripper_state_t gs{};
+    gs.cycle = kb;
+    gs.status = static_cast<uint8_t>(TAO_CAN_GRIP_VALID | (g.object_detected() ? TAO_CAN_GRIP_OBJECT : 0u) |
+                                     (sim.faults() ? TAO_CAN_GRIP_FAULT : 0u) |
+                                     (g.mode() == GripperMode::kDisabled ? TAO_CAN_GRIP_OFF : 0u));
+    gs.opening_m = g.opening();
+    gs.force_N = g.force();
+    send(tao_can_encode_gripper_state(&tx_, &gs, &f), f);
+  }
+
   tao_can_joint_state_t js{};
   js.cycle = kb;
   const int n = std::min(sim.num_joints(), TAO_CAN_NJ);
@@ -95,6 +107,15 @@ void RobotBus::send_period(const Sim& sim, uint32_t k, bool lockstep) {
     send(tao_can_encode_heartbeat(&tx_, TAO_CAN_NODE_ROBOT, &hb, &f), f);
   }
   have_cmd_ = false;
+  have_gripper_cmd_ = false;
+}
+
+bool RobotBus::take_gripper_command(GripperMode* mode, double* opening_m) {
+  if (!have_gripper_cmd_) return false;
+  *mode = gripper_mode_;
+  *opening_m = gripper_opening_;
+  have_gripper_cmd_ = false;
+  return true;
 }
 
 void RobotBus::take(const struct canfd_frame& f, uint32_t k) {
@@ -113,6 +134,15 @@ void RobotBus::take(const struct canfd_frame& f, uint32_t k) {
     cmd_.mode = static_cast<ServoMode>(m.u.joint_cmd.mode);
     cmd_.q_cmd.assign(m.u.joint_cmd.q_cmd_rad, m.u.joint_cmd.q_cmd_rad + TAO_CAN_NJ);
     have_cmd_ = true;
+  } else if (m.index == TAO_CAN_IDX_GRIPPER_CMD) {
+    if (m.u.gripper_cmd.cycle != static_cast<uint8_t>(k & 0xffu)) {
+      ++n_.cmd_stale;
+      return;
+    }
+    ++n_.gripper_ok;
+    gripper_mode_ = static_cast<GripperMode>(m.u.gripper_cmd.mode);
+    gripper_opening_ = m.u.gripper_cmd.opening_m;
+    have_gripper_cmd_ = true;
   } else if (m.index == TAO_CAN_IDX_ESTOP_FW) {
     ++n_.estop_frames;
     estop_ = m.u.estop.active != 0;

@@ -47,6 +47,9 @@ RunResult run_episode(Sim& sim, RobotBus& bus, const RunOptions& opt, const RunH
       have = bus.receive(k, deadline, false);
       if (monotonic_ns() > deadline + period_ns / 2) ++r.deadline_misses;
     }
+    GripperMode grip_mode;
+    double grip_opening;
+    if (bus.take_gripper_command(&grip_mode, &grip_opening)) sim.command_gripper(grip_mode, grip_opening);
     sim.step(have ? &bus.command() : nullptr, bus.estop());
     ++r.cycles;
     if (hooks.on_cycle) hooks.on_cycle(sim);

@@ -198,8 +198,8 @@ bool load_scene_text(const std::string& text, const std::string& path, SceneSpec
   SceneSpec sc;
   sc.path = path;
   const fs::path base = fs::path(path).parent_path();
-  r.keys(root, "", {"scene", "physics", "robot", "servo", "ft_sensor", "material", "material_pair", "object",
-                    "perturbation", "task", "episode"});
+  r.keys(root, "", {"scene", "physics", "robot", "servo", "gripper", "ft_sensor", "material", "material_pair",
+                    "object", "perturbation", "task", "episode"});
   if (const toml::table* t = r.table(root, "", "scene")) {
     r.keys(*t, "scene", {"name"});
     r.str(*t, "scene", "name", &sc.name);
@@ -265,6 +265,19 @@ bool load_scene_text(const std::string& text, const std::string& path, SceneSpec
     r.num(*t, "servo", "viscous", &sc.servo.viscous, 0.0, 1e3);
     r.integer(*t, "servo", "latency_cycles", &sc.servo.latency_cycles, 0, 1000);
   }
+  if (const toml::table* t = r.table(root, "", "gripper")) {
+    r.keys(*t, "gripper", {"kp", "effort_scale", "velocity_scale", "coulomb", "opening0", "grasp_force",
+                           "release_force"});
+    r.num(*t, "gripper", "kp", &sc.gripper.kp, 0.0, 1e4);
+    r.num(*t, "gripper", "effort_scale", &sc.gripper.effort_scale, 0.0, 10.0);
+    r.num(*t, "gripper", "velocity_scale", &sc.gripper.velocity_scale, 0.0, 10.0);
+    r.num(*t, "gripper", "coulomb", &sc.gripper.coulomb, 0.0, 1e3);
+    r.num(*t, "gripper", "opening0", &sc.gripper.opening0, 0.0, 1.0);
+    r.num(*t, "gripper", "grasp_force", &sc.gripper.grasp_force, 0.0, 1e3);
+    r.num(*t, "gripper", "release_force", &sc.gripper.release_force, 0.0, 1e3);
+    if (sc.gripper.release_force > sc.gripper.grasp_force)
+      r.error("gripper.release_force", "must not exceed gripper.grasp_force (the grasp would release as it engages)");
+  }
   if (const toml::table* t = r.table(root, "", "ft_sensor")) {
     r.keys(*t, "ft_sensor", {"bias", "noise_sigma", "drift_sigma", "resolution", "range"});
     r.wrench(*t, "ft_sensor", "bias", &sc.ft.bias);
@@ -306,7 +319,7 @@ bool load_scene_text(const std::string& text, const std::string& path, SceneSpec
     r.keys(t, w, {"name", "kind", "size", "xyz", "rpy", "fixed", "mass", "material", "head_size", "head_mass",
                   "spring_k", "spring_c", "preload", "travel_max", "dispense_travel", "force_limit"});
     r.str(t, w, "name", &o.name);
-    static const char* const kKinds[] = {"box", "sphere", "cylinder", "plane", "pump"};  // ObjectKind's order
+    static const char* const kKinds[] = {"box", "sphere", "cylinder", "plane", "pump", "can", "bin"};  // ObjectKind's order
     int kind = static_cast<int>(o.kind);
     r.choice(t, w, "kind", kKinds, &kind);
     o.kind = static_cast<ObjectKind>(kind);
@@ -326,7 +339,8 @@ bool load_scene_text(const std::string& text, const std::string& path, SceneSpec
     r.num(t, w, "force_limit", &p.force_limit, 0.0, 1e5);
     if (o.name.empty()) r.error(w + ".name", "missing");
     if (o.kind != ObjectKind::kPlane && o.kind != ObjectKind::kPump && o.size.minCoeff() <= 0 &&
-        !(o.kind == ObjectKind::kSphere && o.size.x() > 0) && !(o.kind == ObjectKind::kCylinder && o.size.x() > 0 && o.size.y() > 0))
+        !(o.kind == ObjectKind::kSphere && o.size.x() > 0) &&
+        !((o.kind == ObjectKind::kCylinder || o.kind == ObjectKind::kCan) && o.size.x() > 0 && o.size.y() > 0))
       r.error(w + ".size", "must be positive");
     if (!o.fixed && o.mass <= 0) r.error(w + ".mass", "a free object needs a positive mass");
     if (o.kind == ObjectKind::kPump && p.dispense_travel > p.travel_max)
@@ -391,6 +405,10 @@ bool load_scene_text(const std::string& text, const std::string& path, SceneSpec
       else if (++pumps > 1) r.error("object[" + std::to_string(i) + "].kind", "the pump task runs one pump");
     }
   if (sc.task.name == "pump" && pumps == 0) r.error("task.name", "the pump task needs an object of kind \"pump\"");
+  // Cans and bins are blind_box's objects (the task builds them with its masses and walls).
+  for (size_t i = 0; i < sc.objects.size(); ++i)
+    if ((sc.objects[i].kind == ObjectKind::kCan || sc.objects[i].kind == ObjectKind::kBin) && sc.task.name != "blind_box")
+      r.error("object[" + std::to_string(i) + "].kind", "cans and bins need [task] name = \"blind_box\"");
   if (const toml::table* t = r.table(root, "", "episode")) {
     r.keys(*t, "episode", {"duration_s", "end_on_outcome", "cmd_timeout_cycles", "lockstep_timeout_s"});
     r.num(*t, "episode", "duration_s", &sc.duration_s, 0.0, 1e6);

@@ -87,6 +87,14 @@ bool Sim::init(const SceneSpec& scene, uint64_t seed, std::string* err) {
     }
     ModelOptions mo;
     mo.actuated = rb.actuated;
+    if (!rb.tool.empty()) {
+      // A gripper's fingers: the tool's prismatic joints (gripper.hpp), unless the scene locks them.
+      const Tree& t = tree;
+      for (const auto& j : t.joints)
+        if (j.type == JointType::kPrismatic && j.name.rfind(rb.arm + "_", 0) == 0 && !rb.locked.count(j.name) &&
+            t.links[static_cast<size_t>(j.child)].name.find("finger") != std::string::npos)
+          mo.fingers.push_back(j.name);
+    }
     if (mo.actuated.empty()) {
       // The movable joints on the path root -> flange, root first: the bus order joint1..7.
       int l = tree.link_index(rb.flange_link);
@@ -135,8 +143,10 @@ bool Sim::init(const SceneSpec& scene, uint64_t seed, std::string* err) {
       return false;
     }
     for (size_t i = 0; i < rb.q0.size(); ++i) q0[i] = rb.q0[i];
-    model_.set_configuration(q0);
+    const std::vector<double> fingers0(static_cast<size_t>(model_.num_fingers()), 0.5 * scene.gripper.opening0);
+    model_.set_configuration(q0, fingers0);
     servo_.init(&model_, scene.servo);
+    gripper_.init(&model_, world_, scene.gripper);
     ft_.init(scene.ft);
     last_cmd_.mode = ServoMode::kHold;
     last_cmd_.q_cmd = q0;
@@ -148,8 +158,10 @@ bool Sim::init(const SceneSpec& scene, uint64_t seed, std::string* err) {
   if (task_ && !task_->configure(scene.task, err)) return false;
   if (!build_objects(err)) return false;
   for (dBodyID b : model_.bodies()) bodies_.push_back(b);
-  for (const auto& o : objs_)
+  for (const auto& o : objs_) {
     if (o.body) bodies_.push_back(o.body);
+    object_bodies_.push_back(o.body);
+  }
   env_has_bodies_ = bodies_.size() > model_.bodies().size();
   saved_.resize(bodies_.size());
   contacts_.init(world_, contact_group_, &materials_, scene.robot_contact_patch, scene.joint_cfm, h_);
@@ -263,7 +275,10 @@ dBodyID Sim::object_body(int i) const { return objs_[static_cast<size_t>(i)].bod
 void Sim::set_external_force(int object, const Eigen::Vector3d& f) { objs_[static_cast<size_t>(object)].ext_force = f; }
 
 void Sim::apply_forces() {
-  if (has_robot_) servo_.apply();
+  if (has_robot_) {
+    servo_.apply();
+    gripper_.apply();
+  }
   const double t = time_s();
   for (auto& o : objs_) {
     if (!o.body) continue;
@@ -346,6 +361,12 @@ void Sim::substep(double h) {
   contacts_.update_anchors();
 }
 
+void Sim::command_gripper(GripperMode mode, double opening_m) {
+  gripper_cmd_new_ = true;
+  gripper_cmd_mode_ = mode;
+  gripper_cmd_opening_ = opening_m;
+}
+
 void Sim::emit(Event::Kind k, const std::string& reason) { events_.push_back(Event{cycle_, k, reason}); }
 
 std::vector<Event> Sim::take_events() {
@@ -414,12 +435,17 @@ void Sim::step(const Command* cmd, bool estop_active) {
   if (has_robot_) {
     if (faults_) {
       servo_.fault_stop((faults_ & kFaultEstop) != 0);
-    } else if (have) {
-      last_cmd_ = use;
-      servo_.command(use.mode, use.q_cmd);
+      gripper_.fault_stop();
     } else {
-      servo_.command(last_cmd_.mode, last_cmd_.q_cmd);  // hold the last good command
+      if (have) {
+        last_cmd_ = use;
+        servo_.command(use.mode, use.q_cmd);
+      } else {
+        servo_.command(last_cmd_.mode, last_cmd_.q_cmd);  // hold the last good command
+      }
+      if (gripper_cmd_new_) gripper_.command(gripper_cmd_mode_, gripper_cmd_opening_);
     }
+    gripper_cmd_new_ = false;
   }
   for (auto& s : obj_state_) {
     s.in_contact = false;
@@ -452,10 +478,20 @@ void Sim::step(const Command* cmd, bool estop_active) {
   if (has_robot_ && model_.has_ft()) {
     double w[6];
     Eigen::Vector3d f_c = Eigen::Vector3d::Zero(), m_c = Eigen::Vector3d::Zero();
-    if (model_.ft_model() == FtModel::kNewtonEuler) contacts_.tool_wrench(model_, &f_c, &m_c);  // joint feedback has them
+    if (model_.ft_model() == FtModel::kNewtonEuler) {  // the fixed joint's feedback has these in it
+      contacts_.tool_wrench(model_, &f_c, &m_c);
+      Eigen::Vector3d f_g, m_g;  // a held object's weight and inertia, through the grasp constraint
+      gripper_.grasp_wrench(&f_g, &m_g);
+      f_c += f_g;
+      m_c += m_g;
+    }
     model_.ft_wrench(f_c, m_c, h_, w);
     for (size_t i = 0; i < 6; ++i) wrench_true_[i] = w[i];
     ft_saturated_ = ft_.sample(wrench_true_, scene_.dt_control, rng_, &wrench_meas_);
+  }
+  if (has_robot_) {  // after the F/T reading: a release now must not hide the weld's force of this period
+    gripper_.update_grasp(contacts_, object_bodies_);
+    for (size_t i = 0; i < obj_state_.size(); ++i) obj_state_[i].grasped = gripper_.grasped() == static_cast<int>(i);
   }
   if (task_) {
     const TaskOutcome::Status before = task_->outcome().status;

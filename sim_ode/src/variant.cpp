@@ -133,7 +133,7 @@ bool check(const SceneSpec& sc, std::string* err) {
   for (const auto& o : sc.objects) {
     const std::string w = "object." + o.name;
     if (o.kind != ObjectKind::kPlane && o.kind != ObjectKind::kPump) {
-      const int n = o.kind == ObjectKind::kSphere ? 1 : o.kind == ObjectKind::kCylinder ? 2 : 3;
+      const int n = o.kind == ObjectKind::kSphere ? 1 : o.kind == ObjectKind::kCylinder || o.kind == ObjectKind::kCan ? 2 : 3;
       for (int k = 0; k < n; ++k)
         if (!(o.size[k] > 0)) return bad(w + ".size[" + std::to_string(k) + "] = " + format_number(o.size[k]) + ": must be positive");
     }

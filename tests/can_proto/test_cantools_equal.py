@@ -7,7 +7,7 @@ import pytest
 
 import taocan
 
-N_PER_MSG = 300  # x 10 messages: enough to hit every bit of every signal field many times
+N_PER_MSG = 300  # x 12 messages: enough to hit every bit of every signal field many times
 SEED = 20261213
 
 
@@ -28,6 +28,8 @@ def random_request(rng, name: str):
                 hi = 3
             if name.startswith("HEARTBEAT") and s.name == "NODE_STATE":
                 hi = 4
+            if name == "GRIPPER_CMD" and s.name == "GRIP_CMD_MODE":
+                hi = 2
             sig[s.name] = int(rng.integers(int(s.minimum), hi + 1))
         else:
             sig[s.name] = float(rng.uniform(s.minimum, s.maximum))
@@ -43,6 +45,11 @@ def random_request(rng, name: str):
     elif name == "WRENCH":
         line = (f"enc wrench {sig['WRENCH_CYCLE']} {sig['FT_STATUS']} "
                 + " ".join(fmt(sig[k]) for k in ("FX", "FY", "FZ", "TX", "TY", "TZ")))
+    elif name == "GRIPPER_CMD":
+        line = f"enc gripper_cmd {sig['GRIP_CMD_CYCLE']} {sig['GRIP_CMD_MODE']} {fmt(sig['GRIP_OPENING_CMD'])}"
+    elif name == "GRIPPER_STATE":
+        line = (f"enc gripper_state {sig['GRIP_STATE_CYCLE']} {sig['GRIP_STATUS']} {fmt(sig['GRIP_OPENING'])} "
+                f"{fmt(sig['GRIP_FORCE'])}")
     elif name.startswith("ESTOP"):
         line = f"enc estop {node} {sig['ESTOP_ACTIVE']} {sig['ESTOP_REASON']}"
     elif name.startswith("FAULT"):

@@ -56,10 +56,15 @@ def test_table_equals_the_urdf_read_by_pinocchio(arm, tool):
         assert close(f_tool.placement, f_sensor.placement * se3(c.T_sensor_tool))
     else:
         assert close(se3(c.T_sensor_tool), pin.SE3.Identity())
-    # What the sensor carries (adapter plate + tool body), recovered from Pinocchio's lumped joint-7 body: the
-    # spatial inertia with them minus the one of the same URDF with the plate's inertial removed and no tool.
+    # What the sensor carries (adapter plate + tool), recovered from Pinocchio's lumped joint-7 body: the spatial
+    # inertia with them minus the one of the same URDF with the plate's inertial removed and no tool, plus the
+    # bodies on joints of their own below joint 7 (a gripper's fingers, at q = 0).
     j7 = model.getJointId(arm_joint_names(model, a)[6])
-    m, com, Ic = _body(model.inertias[j7].matrix() - _bare_model(a).inertias[j7].matrix())
+    fingers = [j for j in range(1, model.njoints) if model.parents[j] == j7]
+    M = model.inertias[j7].matrix() - _bare_model(a).inertias[j7].matrix()
+    for j in fingers:
+        M = M + model.jointPlacements[j].act(model.inertias[j]).matrix()
+    m, com, Ic = _body(M)
     X = f_sensor.placement  # sensor frame in joint 7's frame
     com_s = X.rotation.T @ (com - X.translation)
     I_s = X.rotation.T @ Ic @ X.rotation
@@ -67,6 +72,14 @@ def test_table_equals_the_urdf_read_by_pinocchio(arm, tool):
     assert ti.mass == pytest.approx(m, abs=1e-12)
     assert np.allclose(list(ti.com), com_s, atol=1e-12)
     assert np.allclose(list(ti.inertia), [I_s[0, 0], I_s[1, 1], I_s[2, 2], I_s[0, 1], I_s[0, 2], I_s[1, 2]], atol=1e-12)
+    # The gripper's figures: its prismatic finger joints' limits (none for the other tools).
+    assert all(model.joints[j].shortname().startswith("JointModelP") for j in fingers), fingers
+    iq = [model.joints[j].idx_q for j in fingers]
+    expect = (sum(model.upperPositionLimit[i] for i in iq), sum(model.velocityLimit[i] for i in iq),
+              min((model.effortLimit[i] for i in iq), default=0.0))
+    g = c.gripper
+    assert (g.opening_max, g.rate_max, g.force_max) == pytest.approx(expect, abs=1e-15)
+    assert (g.opening_max > 0) == (t == "gripper")
 
 
 def _body(M):

@@ -10,8 +10,9 @@
  * value checked against its DBC range: outside -> TAO_E2E_OUT_OF_RANGE (counted, data not returned).
  *
  * Units and frames: joint values per joint 1..7 (index 0..6) [rad], [rad/s], [N.m]; the wrench is the raw
- * wrist F/T reading in the sensor frame [N], [N.m]. Resolutions (DBC): q 1e-5 rad, qd 1e-3 rad/s, tau 0.01 N.m,
- * force 1e-3 N, torque 1e-4 N.m.
+ * wrist F/T reading in the sensor frame [N], [N.m]; the gripper's opening is the distance between its pads [m],
+ * its force the finger drives' mean force [N] (+ = squeezing). Resolutions (DBC): q 1e-5 rad, qd 1e-3 rad/s,
+ * tau 0.01 N.m, force 1e-3 N, torque 1e-4 N.m, opening 1e-5 m, gripper force 0.01 N.
  */
 #ifndef TAO_CAN_MSG_H
 #define TAO_CAN_MSG_H
@@ -42,6 +43,13 @@ typedef enum { TAO_CAN_NODE_BOOT = 0, TAO_CAN_NODE_PREOP = 1, TAO_CAN_NODE_OPERA
 #define TAO_CAN_FT_VALID 0x01u
 #define TAO_CAN_FT_SATURATED 0x02u
 #define TAO_CAN_FT_FAULT 0x04u
+/* GRIP_CMD_MODE */
+typedef enum { TAO_CAN_GRIP_DISABLED = 0, TAO_CAN_GRIP_POSITION = 1, TAO_CAN_GRIP_HOLD = 2 } tao_can_grip_mode_t;
+/* GRIP_STATUS bits */
+#define TAO_CAN_GRIP_VALID 0x01u  /* a gripper is mounted and reporting */
+#define TAO_CAN_GRIP_OBJECT 0x02u /* the fingers stopped short of their target at the force limit: an object */
+#define TAO_CAN_GRIP_FAULT 0x04u
+#define TAO_CAN_GRIP_OFF 0x08u    /* the drive is disabled */
 /* SYNC_MODE */
 #define TAO_CAN_SYNC_REALTIME 0u
 #define TAO_CAN_SYNC_LOCKSTEP 1u
@@ -73,6 +81,19 @@ typedef struct {
 } tao_can_wrench_t;
 
 typedef struct {
+  uint8_t cycle;                  /* low byte of the SYNC cycle this command answers */
+  uint8_t mode;                   /* tao_can_grip_mode_t */
+  double opening_m;               /* finger opening target [m], 0 = closed */
+} tao_can_gripper_cmd_t;
+
+typedef struct {
+  uint8_t cycle;                  /* low byte of the SYNC cycle at which this was sampled */
+  uint8_t status;                 /* TAO_CAN_GRIP_* bits */
+  double opening_m;               /* measured opening [m] */
+  double force_N;                 /* the finger drives' mean force [N], + = squeezing */
+} tao_can_gripper_state_t;
+
+typedef struct {
   uint8_t active; /* 1 = stop now */
   uint8_t reason; /* ESTOP_REASON of the DBC: 0 none, 1 operator, 2 watchdog, 3 limit, 4 fault, 5 bus */
 } tao_can_estop_t;
@@ -97,6 +118,8 @@ typedef struct {
     tao_can_joint_cmd_t joint_cmd;
     tao_can_joint_state_t joint_state;
     tao_can_wrench_t wrench;
+    tao_can_gripper_cmd_t gripper_cmd;
+    tao_can_gripper_state_t gripper_state;
     tao_can_estop_t estop;
     tao_can_fault_t fault;
     tao_can_heartbeat_t heartbeat;
@@ -107,6 +130,8 @@ int tao_can_encode_sync(tao_e2e_tx_t *tx, const tao_can_sync_t *m, struct canfd_
 int tao_can_encode_joint_cmd(tao_e2e_tx_t *tx, const tao_can_joint_cmd_t *m, struct canfd_frame *f);
 int tao_can_encode_joint_state(tao_e2e_tx_t *tx, const tao_can_joint_state_t *m, struct canfd_frame *f);
 int tao_can_encode_wrench(tao_e2e_tx_t *tx, const tao_can_wrench_t *m, struct canfd_frame *f);
+int tao_can_encode_gripper_cmd(tao_e2e_tx_t *tx, const tao_can_gripper_cmd_t *m, struct canfd_frame *f);
+int tao_can_encode_gripper_state(tao_e2e_tx_t *tx, const tao_can_gripper_state_t *m, struct canfd_frame *f);
 int tao_can_encode_estop(tao_e2e_tx_t *tx, tao_can_node_t from, const tao_can_estop_t *m, struct canfd_frame *f);
 int tao_can_encode_fault(tao_e2e_tx_t *tx, tao_can_node_t from, const tao_can_fault_t *m, struct canfd_frame *f);
 int tao_can_encode_heartbeat(tao_e2e_tx_t *tx, tao_can_node_t from, const tao_can_heartbeat_t *m, struct canfd_frame *f);

@@ -116,6 +116,8 @@ int tao_core_init(tao_core_t *core, const tao_core_params_t *p, char *msg, size_
     return -1;
   }
   tao_refproc_set_limits(&core->ref, p->safety.qd_max, p->safety.qdd_max);
+  const tao_gripper_params_t gp = {core->chain.gripper.opening_max, core->chain.gripper.rate_max};
+  tao_gripper_init(&core->grip, &gp, p->dt);
   core->modes.mode = TAO_MODE_INIT;
   return 0;
 }
@@ -262,6 +264,8 @@ static uint32_t offer_chunk(tao_core_t *core, const tao_core_chunk_t *c, int64_t
   const int frames_ok = c->num_frames >= 1 && c->num_frames <= TAO_CHUNK_MAX_FRAMES;
   for (int k = 0; frames_ok && res == TAO_REFPROC_ACCEPTED && k < c->num_frames; ++k)
     if (wrench_over_limit(&core->p.safety, c->wrench_d[k])) res = TAO_REFPROC_REJECT_INVALID;
+  if (res == TAO_REFPROC_ACCEPTED && frames_ok && tao_gripper_check(&core->grip, c) != 0)
+    res = TAO_REFPROC_REJECT_INVALID; /* a gripper opening beyond this arm's gripper */
   if (res == TAO_REFPROC_ACCEPTED) {
     double lo[TAO_KIN_NJ], hi[TAO_KIN_NJ];
     for (int j = 0; j < TAO_KIN_NJ; ++j) {
@@ -276,6 +280,7 @@ static uint32_t offer_chunk(tao_core_t *core, const tao_core_chunk_t *c, int64_t
       core->have_chunk = 1;
       core->last_chunk_t_us = t_us;
       core->p_contact = c->p_contact;
+      tao_gripper_offer(&core->grip, c);
       return 0;
     case TAO_REFPROC_REJECT_INVALID: return TAO_FAULT_CHUNK_INVALID;
     case TAO_REFPROC_REJECT_ORDER: return TAO_FAULT_CHUNK_ORDER;
@@ -406,6 +411,9 @@ static void assemble_output(tao_core_t *core, uint32_t faults, uint32_t limits, 
   tel->adm_saturated = core->adm.saturated;
   tel->rezero_count = core->ftcomp.rezero_done;
   tel->rezero_active = core->ftcomp.rezero_active;
+  out->gripper_cmd = core->grip.cmd;
+  out->gripper_ref = core->grip.ref;
+  out->gripper_limited = core->grip.limited;
 }
 
 int tao_core_step(tao_core_t *core, const tao_core_input_t *in, tao_core_output_t *out) {
@@ -459,8 +467,13 @@ int tao_core_step(tao_core_t *core, const tao_core_input_t *in, tao_core_output_
   }
   core->T_cmd_valid = 0;
 
+  /* The gripper's column beside the joints: it follows while the law runs, else it holds (gripper.h) */
+  if (in->gripper_fresh) tao_gripper_start(&core->grip, in->gripper_opening);
+  const tao_gripper_mode_t grip = tao_gripper_step(&core->grip, in->t_us, core->modes.mode == TAO_MODE_RUN && v.input_ok);
+
   /* The output */
   count_faults(core, faults);
   assemble_output(core, faults, limits, q_pos, qd_pos, wrench_d, chunk_age, out);
+  out->gripper_mode = grip;
   return out->mode;
 }

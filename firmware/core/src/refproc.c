@@ -211,7 +211,10 @@ tao_core_chunk_check_t tao_core_chunk_check(const tao_core_chunk_t *c) {
   if (!isfinite(c->p_contact)) return TAO_CORE_CHUNK_BAD_NONFINITE;
   for (int k = 0; k < c->num_frames; ++k)
     if (!all_finite(c->q_target[k], TAO_KIN_NJ) || !all_finite(c->wrench_d[k], 6)) return TAO_CORE_CHUNK_BAD_NONFINITE;
+  if (!all_finite(c->gripper, c->num_frames)) return TAO_CORE_CHUNK_BAD_NONFINITE;
   if (c->p_contact < 0.0 || c->p_contact > 1.0) return TAO_CORE_CHUNK_BAD_RANGE;
+  for (int k = 0; k < c->num_frames; ++k)
+    if (c->gripper[k] < 0.0 || c->gripper[k] > TAO_CHUNK_GRIPPER_MAX_M) return TAO_CORE_CHUNK_BAD_RANGE;
   if (c->frame_period_us < TAO_CHUNK_PERIOD_MIN_US || c->frame_period_us > TAO_CHUNK_PERIOD_MAX_US)
     return TAO_CORE_CHUNK_BAD_RANGE;
   return TAO_CORE_CHUNK_OK;

@@ -35,6 +35,9 @@ static void take_frame(io_bus_t *b, const struct canfd_frame *f, uint64_t t_ns) 
     b->sync = m.u.sync;
     b->sync_new = 1;
     b->sync_rx_ns = (int64_t)t_ns;
+  } else if (m.index == TAO_CAN_IDX_GRIPPER_STATE) {
+    b->gs = m.u.gripper_state;
+    b->gs_new = 1;
   } else if (m.index == TAO_CAN_IDX_ESTOP_ROBOT) {
     if (m.u.estop.active) b->estop_robot = 1;
   }
@@ -91,6 +94,13 @@ static void take_lockstep(io_bus_t *b, const struct canfd_frame *f, int want_syn
     }
     b->wr = m.u.wrench;
     b->wr_new = 1;
+  } else if (m.index == TAO_CAN_IDX_GRIPPER_STATE) {
+    if (want_sync || m.u.gripper_state.cycle != k) {
+      b->frames_stale++;
+      return;
+    }
+    b->gs = m.u.gripper_state;
+    b->gs_new = 1;
   } else if (m.index == TAO_CAN_IDX_ESTOP_ROBOT && m.u.estop.active) {
     b->estop_robot = 1;
   }
@@ -126,20 +136,26 @@ int io_bus_wait_cycle(io_bus_t *b, int64_t timeout_us, int64_t feedback_timeout_
   return 1;
 }
 
+/* An encoded frame (rc of its encoder) onto the bus; a refused or unsent frame is counted. */
+static int send_frame(io_bus_t *b, int rc, const struct canfd_frame *f) {
+  if (rc < 0 || tao_can_send(&b->bus, f) != TAO_CAN_OK) {
+    b->tx_fail++;
+    return -1;
+  }
+  return 0;
+}
+
 int io_bus_send_cmd(io_bus_t *b, uint32_t cycle, uint8_t mode, const double q_cmd_rad[TAO_CAN_NJ]) {
   tao_can_joint_cmd_t c;
   c.cycle = (uint8_t)(cycle & 0xffu);
   c.mode = mode;
   memcpy(c.q_cmd_rad, q_cmd_rad, sizeof c.q_cmd_rad);
   struct canfd_frame f;
-  int rc = tao_can_encode_joint_cmd(&b->tx, &c, &f);
-  if (rc < 0) {
-    b->tx_fail++;
-    return -1;
-  }
-  if (tao_can_send(&b->bus, &f) != TAO_CAN_OK) {
-    b->tx_fail++;
-    return -1;
-  }
-  return 0;
+  return send_frame(b, tao_can_encode_joint_cmd(&b->tx, &c, &f), &f);
+}
+
+int io_bus_send_gripper(io_bus_t *b, uint32_t cycle, uint8_t mode, double opening_m) {
+  const tao_can_gripper_cmd_t c = {(uint8_t)(cycle & 0xffu), mode, opening_m};
+  struct canfd_frame f;
+  return send_frame(b, tao_can_encode_gripper_cmd(&b->tx, &c, &f), &f);
 }

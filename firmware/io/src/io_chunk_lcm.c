@@ -21,6 +21,7 @@ void io_chunk_from_lcm(const tao_chunk_t *m, io_chunk_t *out) {
   c->num_joints = m->num_joints;
   c->p_contact = m->p_contact;
   const int32_t nk = clamp_count(m->num_frames, TAO_CHUNK_MAX_FRAMES), nj = clamp_count(m->num_joints, TAO_KIN_NJ);
+  if (m->gripper) memcpy(c->gripper, m->gripper, sizeof(double) * (size_t)nk);
   if (!m->q_target || !m->wrench_d) return;
   for (int32_t k = 0; k < nk; ++k) {
     if (m->q_target[k]) memcpy(c->q_target[k], m->q_target[k], sizeof(double) * (size_t)nj);
@@ -36,6 +37,6 @@ tao_chunk_t io_chunk_to_lcm(const io_chunk_t *c, double *rows_q[], double *rows_
   }
   return (tao_chunk_t){.utime = c->utime, .seq = k->seq, .obs_utime = k->t_obs_us, .obs_cycle = k->obs_cycle,
                        .arm = (int8_t)c->arm, .frame_period_us = k->frame_period_us, .num_frames = k->num_frames,
-                       .num_joints = TAO_KIN_NJ, .q_target = rows_q, .wrench_d = rows_w, .p_contact = k->p_contact,
-                       .model_id = (char *)c->model_id};
+                       .num_joints = TAO_KIN_NJ, .q_target = rows_q, .wrench_d = rows_w,
+                       .gripper = (double *)k->gripper, .p_contact = k->p_contact, .model_id = (char *)c->model_id};
 }

@@ -12,6 +12,11 @@ uint8_t fw_can_mode(int32_t core_mode) {
   }
 }
 
+/* The gripper's CMD mode on the bus for the core's gripper stream: a command once there is one, else hold. */
+static uint8_t fw_gripper_mode(int32_t gripper_mode) {
+  return gripper_mode == TAO_GRIPPER_NONE ? TAO_CAN_GRIP_HOLD : TAO_CAN_GRIP_POSITION;
+}
+
 void fw_input_from_rec(const io_rec_input_t *r, int64_t t_us, const tao_core_chunk_t *chunk, tao_core_input_t *in) {
   memset(in, 0, sizeof *in);
   in->cycle = r->cycle;
@@ -24,6 +29,8 @@ void fw_input_from_rec(const io_rec_input_t *r, int64_t t_us, const tao_core_chu
   in->feedback_fresh = r->feedback_fresh;
   in->commands = (uint32_t)r->commands;
   in->chunk = chunk;
+  in->gripper_opening = r->gripper_opening;
+  in->gripper_fresh = r->gripper_fresh;
 }
 
 /* The bus's newest feedback as the record keeps it: what enters the core this cycle. */
@@ -43,6 +50,10 @@ static void rec_from_bus(const io_bus_t *b, int64_t cycle, int arm, int fresh, i
     r->wrench_raw[3 + j] = b->wr.torque_sensor_Nm[j];
   }
   r->wrench_status = b->wr.status;
+  r->gripper_opening = b->gs.opening_m;
+  r->gripper_force = b->gs.force_N;
+  r->gripper_status = b->gs.status;
+  r->gripper_fresh = (int8_t)(b->gs_new && (b->gs.status & TAO_CAN_GRIP_VALID) != 0);
 }
 
 /* Chunks of arm a that are due at `cycle`: real time delivers the newest on arrival; lockstep sync holds each
@@ -74,6 +85,7 @@ void fw_cycle(fw_t *fw, int64_t cycle, int64_t t_us, const int fresh[IO_NARMS], 
   for (int a = 0; a < fw->opt.narms; ++a) {
     io_rec_input_t rin;
     rec_from_bus(&fw->bus[a], cycle, fw->opt.arms[a], fresh[a], &rin);
+    fw->bus[a].gs_new = 0;
     rin.commands = TAO_CMD_ENABLE;
     if (fw->opt.rezero_at_start && !fw->rezero_done[a] && fresh[a]) {
       rin.commands |= TAO_CMD_REZERO;
@@ -90,6 +102,9 @@ void fw_cycle(fw_t *fw, int64_t cycle, int64_t t_us, const int fresh[IO_NARMS], 
     /* The command answers the robot's period: in lockstep that is this cycle; in real time the two clocks are
      * independent and the command carries the cycle of the newest SYNC seen (the state it was computed from). */
     uint32_t cmd_cycle = fw->opt.lockstep ? (uint32_t)cycle : fw->bus[a].sync.cycle;
+    /* The gripper at 100 Hz, before the JOINT_CMD that lets the robot step (lockstep: it is in by then). */
+    if (cycle % 10 == 0 && fw->core[a].chain.gripper.opening_max > 0.0)
+      io_bus_send_gripper(&fw->bus[a], cmd_cycle, fw_gripper_mode(out->gripper_mode), out->gripper_cmd);
     io_bus_send_cmd(&fw->bus[a], cmd_cycle, fw_can_mode(out->mode), q_send);
     fw_post_cycle(fw, a, &rin, out, t_us, step_ns, late_ns, delivered);
     fw_post_mode_events(fw, a, cycle, t_us);

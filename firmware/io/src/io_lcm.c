@@ -77,7 +77,8 @@ static int64_t be_i32(const unsigned char *p) {
 }
 
 /* Layout of an encoded tao_chunk_t: fingerprint(8) utime seq obs_utime obs_cycle(4x8) arm(1)
- * frame_period_us num_frames num_joints(3x4) q_target(K*7*8) wrench_d(K*6*8) p_contact(8) model_id(4+n+1). */
+ * frame_period_us num_frames num_joints(3x4) q_target(K*7*8) wrench_d(K*6*8) gripper(K*8) p_contact(8)
+ * model_id(4+n+1). */
 enum { kOffNumFrames = 8 + 32 + 1 + 4, kOffNumJoints = kOffNumFrames + 4, kHeader = kOffNumJoints + 4, kMaxModelId = 256 };
 
 io_chunk_reason_t io_chunk_precheck(const void *buf, size_t len) {
@@ -87,7 +88,7 @@ io_chunk_reason_t io_chunk_precheck(const void *buf, size_t len) {
   if (k < 1 || k > TAO_CHUNK_MAX_FRAMES || nj != TAO_KIN_NJ) return IO_CHUNK_REJ_SIZE;
   /* The string model_id ends the message: its length prefix (incl. NUL) must account for the rest exactly.
    * lcm's C decoder trusts it (a negative length memcpy()s gigabytes), so it is checked here first. */
-  size_t off_str = (size_t)kHeader + (size_t)(k * (TAO_KIN_NJ + 6) * 8) + 8;
+  size_t off_str = (size_t)kHeader + (size_t)(k * (TAO_KIN_NJ + 6 + 1) * 8) + 8;
   if (len < off_str + 4 + 1) return IO_CHUNK_REJ_DECODE;
   int64_t slen = be_i32(p + off_str);
   if (slen < 1 || slen > kMaxModelId || len != off_str + 4 + (size_t)slen) return IO_CHUNK_REJ_DECODE;
@@ -181,7 +182,9 @@ static void handle_out(io_lcm_t *io, const io_out_t *o) {
       tao_state_t m = {.utime = o->utime, .seq = io->seq_state[a]++, .cycle = s->head.cycle, .arm = s->head.arm,
                        .num_joints = TAO_KIN_NJ, .q = (double *)s->q, .qd = (double *)s->qd,
                        .q_cmd = (double *)s->q_cmd, .gate = s->head.gate, .mode = s->head.mode,
-                       .faults = s->head.faults, .chunk_seq = s->chunk_seq, .chunk_request = s->chunk_request};
+                       .faults = s->head.faults, .chunk_seq = s->chunk_seq, .chunk_request = s->chunk_request,
+                       .gripper_opening = s->gripper_opening, .gripper_force = s->gripper_force,
+                       .gripper_cmd = s->gripper_cmd};
       memcpy(m.wrench_ext, s->wrench_ext, sizeof m.wrench_ext);
       memcpy(m.p_tool, s->p_tool, sizeof m.p_tool);
       memcpy(m.R_tool, s->R_tool, sizeof m.R_tool);
@@ -234,7 +237,9 @@ static void handle_out(io_lcm_t *io, const io_out_t *o) {
                            .num_joints = TAO_KIN_NJ, .q = (double *)r->q, .qd = (double *)r->qd,
                            .tau = (double *)r->tau, .joint_status = r->joint_status,
                            .wrench_status = r->wrench_status, .feedback_fresh = r->feedback_fresh,
-                           .commands = r->commands};
+                           .commands = r->commands, .gripper_opening = r->gripper_opening,
+                           .gripper_force = r->gripper_force, .gripper_status = r->gripper_status,
+                           .gripper_fresh = r->gripper_fresh};
       memcpy(m.wrench_raw, r->wrench_raw, sizeof m.wrench_raw);
       len = tao_rec_input_t_encode(io->buf, 0, kEncodeBuf, &m);
       emit(io, "TAO_REC_INPUT", o->utime, 0, 1, len);

@@ -114,6 +114,9 @@ int fw_post_state(fw_t *fw, int a, const io_rec_input_t *rin, const tao_core_out
   memcpy(s->wrench_ext, out->wrench_ext, sizeof s->wrench_ext);
   memcpy(s->p_tool, out->tel.T_tool.p, sizeof s->p_tool); /* the core's tool pose at the measured q */
   memcpy(s->R_tool, out->tel.T_tool.R, sizeof s->R_tool);
+  s->gripper_opening = rin->gripper_opening;
+  s->gripper_force = rin->gripper_force;
+  s->gripper_cmd = out->gripper_cmd;
   io_lcm_post(fw->lcm, o);
   if (request) fw->last_request[a] = *o;
   return request;

@@ -28,6 +28,7 @@ static const field_t kFields[] = {
     FLD(tel.chunk_age_s, F64, 1), FLD(tel.chunk_seq, I64, 1), FLD(tel.frames_skipped, I32, 1),
     FLD(tel.chunk_result, I32, 1), FLD(tel.adm_saturated, U32, 1), FLD(tel.rezero_count, U32, 1),
     FLD(tel.rezero_active, I32, 1), FLD(tel.T_tool.R, F64, 9), FLD(tel.T_tool.p, F64, 3),
+    FLD(gripper_cmd, F64, 1), FLD(gripper_ref, F64, 1), FLD(gripper_mode, I32, 1), FLD(gripper_limited, I32, 1),
 };
 #undef FLD
 

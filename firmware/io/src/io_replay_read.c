@@ -11,6 +11,8 @@
 #include "tao_rec_input_t.h"
 #include "tao_rec_meta_t.h"
 #include "tao_rec_output_t.h"
+#include "tao_rec_chunk_v0_t.h"
+#include "tao_rec_input_v0_t.h"
 
 struct io_replay_reader {
   lcm_eventlog_t *log;
@@ -63,33 +65,75 @@ typedef struct {
   io_rec_output_t *out;
 } rec_dst_t;
 
+/* The fields every layout of tao.rec_input_t has (today's, and rec_input_v0_t: before the gripper). */
+#define COPY_INPUT(in, m)                                       \
+  do {                                                          \
+    memset((in), 0, sizeof *(in));                              \
+    *d->utime = (m).utime;                                      \
+    (in)->cycle = (m).cycle;                                    \
+    (in)->arm = (m).arm;                                        \
+    (in)->feedback_fresh = (m).feedback_fresh;                  \
+    (in)->joint_status = (m).joint_status;                      \
+    (in)->wrench_status = (m).wrench_status;                    \
+    (in)->commands = (m).commands;                              \
+    memcpy((in)->q, (m).q, sizeof (in)->q);                     \
+    memcpy((in)->qd, (m).qd, sizeof (in)->qd);                  \
+    memcpy((in)->tau, (m).tau, sizeof (in)->tau);               \
+    memcpy((in)->wrench_raw, (m).wrench_raw, sizeof (in)->wrench_raw); \
+  } while (0)
+
+/* A record of the layout before the gripper (tao.rec_input_v0_t, lcmtypes/tao_rec_v0.lcm): no gripper feedback. */
+static io_rec_kind_t read_input_v0(const lcm_eventlog_event_t *ev, const rec_dst_t *d) {
+  tao_rec_input_v0_t m;
+  if (tao_rec_input_v0_t_decode(ev->data, 0, ev->datalen, &m) < 0) return IO_REC_ERROR;
+  io_rec_kind_t kind = IO_REC_ERROR;
+  if (m.num_joints == TAO_KIN_NJ) {
+    COPY_INPUT(d->in, m);
+    kind = IO_REC_INPUT;
+  }
+  tao_rec_input_v0_t_decode_cleanup(&m);
+  return kind;
+}
+
 static io_rec_kind_t read_input(const lcm_eventlog_event_t *ev, const rec_dst_t *d) {
   tao_rec_input_t m;
-  if (tao_rec_input_t_decode(ev->data, 0, ev->datalen, &m) < 0) return IO_REC_ERROR;
+  if (tao_rec_input_t_decode(ev->data, 0, ev->datalen, &m) < 0) return read_input_v0(ev, d);
   io_rec_kind_t kind = IO_REC_ERROR;
   if (m.num_joints == TAO_KIN_NJ) {
     io_rec_input_t *in = d->in;
-    memset(in, 0, sizeof *in);
-    *d->utime = m.utime;
-    in->cycle = m.cycle;
-    in->arm = m.arm;
-    in->feedback_fresh = m.feedback_fresh;
-    in->joint_status = m.joint_status;
-    in->wrench_status = m.wrench_status;
-    in->commands = m.commands;
-    memcpy(in->q, m.q, sizeof in->q);
-    memcpy(in->qd, m.qd, sizeof in->qd);
-    memcpy(in->tau, m.tau, sizeof in->tau);
-    memcpy(in->wrench_raw, m.wrench_raw, sizeof in->wrench_raw);
+    COPY_INPUT(in, m);
+    in->gripper_opening = m.gripper_opening;
+    in->gripper_force = m.gripper_force;
+    in->gripper_status = m.gripper_status;
+    in->gripper_fresh = m.gripper_fresh;
     kind = IO_REC_INPUT;
   }
   tao_rec_input_t_decode_cleanup(&m);
   return kind;
 }
+#undef COPY_INPUT
+
+/* A chunk record before the gripper (tao.rec_chunk_v0_t): the chunk without its column, which reads as 0. */
+static io_rec_kind_t read_chunk_v0(const lcm_eventlog_event_t *ev, const rec_dst_t *d) {
+  tao_rec_chunk_v0_t m;
+  if (tao_rec_chunk_v0_t_decode(ev->data, 0, ev->datalen, &m) < 0) return IO_REC_ERROR;
+  static const double kNoColumn[TAO_CHUNK_MAX_FRAMES]; /* zeros; io_chunk_from_lcm copies at most MAX_FRAMES */
+  const tao_chunk_v0_t *c = &m.chunk;
+  const tao_chunk_t today = {.utime = c->utime, .seq = c->seq, .obs_utime = c->obs_utime, .obs_cycle = c->obs_cycle,
+                             .arm = c->arm, .frame_period_us = c->frame_period_us, .num_frames = c->num_frames,
+                             .num_joints = c->num_joints, .q_target = c->q_target, .wrench_d = c->wrench_d,
+                             .gripper = (double *)kNoColumn, .p_contact = c->p_contact, .model_id = c->model_id};
+  *d->utime = m.utime;
+  d->chunk->cycle = m.cycle;
+  io_chunk_from_lcm(&today, &d->chunk->chunk);
+  d->chunk->chunk.rx_utime = m.rx_utime;
+  tao_rec_chunk_v0_t_decode_cleanup(&m);
+  return IO_REC_CHUNK;
+}
 
 static io_rec_kind_t read_chunk(const lcm_eventlog_event_t *ev, const rec_dst_t *d) {
   tao_rec_chunk_t m;
-  if (tao_rec_chunk_t_decode(ev->data, 0, ev->datalen, &m) < 0) return IO_REC_ERROR;
+  if (tao_rec_chunk_t_decode(ev->data, 0, ev->datalen, &m) < 0) return read_chunk_v0(ev, d);
   *d->utime = m.utime;
   d->chunk->cycle = m.cycle;
   io_chunk_from_lcm(&m.chunk, &d->chunk->chunk);

@@ -31,18 +31,29 @@ static int write_temp_config(const char *text, char *path, size_t n) {
 }
 
 /* The core's output only grows at its end (fields are appended, never inserted or reordered), so the record of an
- * older binary is the leading part of today's output: it is compared over the bytes it recorded. These are the
+ * older binary is the leading part of today's output: it is compared over the bytes it recorded. The input grows
+ * the same way: an older record has no values for the appended fields, which fw_input_from_rec() leaves 0 (no
+ * gripper feedback, so the gripper stream never starts and nothing of it enters the compared bytes). These are the
  * sizes this binary reads; every other size is refused. */
 #define TAO_OUTPUT_SIZE_E8AA67C (offsetof(tao_core_output_t, tel) + offsetof(tao_core_telemetry_t, T_tool))
+#define TAO_OUTPUT_SIZE_6E65858 offsetof(tao_core_output_t, gripper_cmd)
+#define TAO_INPUT_SIZE_6E65858 offsetof(tao_core_input_t, gripper_opening)
 _Static_assert(TAO_OUTPUT_SIZE_E8AA67C == 640, "tao_core_output_t changed before tel.T_tool: old records cannot be read");
+_Static_assert(TAO_OUTPUT_SIZE_6E65858 == 736, "tao_core_output_t changed before gripper_cmd: old records cannot be read");
+_Static_assert(TAO_INPUT_SIZE_6E65858 == 256, "tao_core_input_t changed before the gripper: old records cannot be read");
 static const size_t kOutputSizes[] = {
     TAO_OUTPUT_SIZE_E8AA67C,   /* up to e8aa67c: before tel.T_tool */
+    TAO_OUTPUT_SIZE_6E65858,   /* up to 6e65858: before the gripper stream */
     sizeof(tao_core_output_t), /* today */
 };
+static const size_t kInputSizes[] = {
+    TAO_INPUT_SIZE_6E65858,   /* up to 6e65858: before the gripper feedback */
+    sizeof(tao_core_input_t), /* today */
+};
 
-static int output_layout_known(int32_t size) {
-  for (size_t i = 0; i < sizeof kOutputSizes / sizeof kOutputSizes[0]; ++i)
-    if (size >= 0 && (size_t)size == kOutputSizes[i]) return 1;
+static int size_known(int32_t size, const size_t *known, size_t n) {
+  for (size_t i = 0; i < n; ++i)
+    if (size >= 0 && (size_t)size == known[i]) return 1;
   return 0;
 }
 
@@ -61,7 +72,8 @@ int main(int argc, char **argv) {
     fprintf(stderr, "tao_replay: %s\n", err);
     return 1;
   }
-  if (!output_layout_known(meta.output_size) || meta.input_size != (int32_t)sizeof(tao_core_input_t)) {
+  if (!size_known(meta.output_size, kOutputSizes, sizeof kOutputSizes / sizeof kOutputSizes[0]) ||
+      !size_known(meta.input_size, kInputSizes, sizeof kInputSizes / sizeof kInputSizes[0])) {
     fprintf(stderr, "tao_replay: the log was recorded by a core with other struct sizes (in %d out %d, here %zu %zu): "
             "replay with the binary of the recording (%s)\n", meta.input_size, meta.output_size,
             sizeof(tao_core_input_t), sizeof(tao_core_output_t), meta.firmware_version);

@@ -114,7 +114,7 @@ int main() {
   pin::urdf::buildModel(TAO_URDF_COMPOSED_DIR "/g1_dual_arm_gripper.urdf", full);
   std::vector<pin::JointIndex> lock;
   for (pin::JointIndex j = 1; j < static_cast<pin::JointIndex>(full.njoints); ++j)
-    if (full.names[j].find("_left_arm_") != std::string::npos) lock.push_back(j);
+    if (full.names[j].find("_right_arm_") == std::string::npos) lock.push_back(j);  // the left arm, the fingers
   const pin::Model model = pin::buildReducedModel(full, lock, pin::neutral(full));
   pin::Data data(model);
   const pin::FrameIndex fid = model.getFrameId("right_gripper_tcp_link");

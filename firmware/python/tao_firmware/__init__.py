@@ -68,9 +68,10 @@ def mode_name(mode: int) -> str:
     return ffi.string(lib.tao_mode_name(mode)).decode()
 
 
-def make_chunk(seq: int, t_obs_us: int, q_target, wrench_d, p_contact: float, frame_period_us: int = 33333):
-    """A chunk (cdata ``tao_core_chunk_t *``): q_target K x 7 [rad], wrench_d K x 6 [N, Nm], frame k at
-    t_obs_us + k * frame_period_us."""
+def make_chunk(seq: int, t_obs_us: int, q_target, wrench_d, p_contact: float, frame_period_us: int = 33333,
+               gripper=None):
+    """A chunk (cdata ``tao_core_chunk_t *``): q_target K x 7 [rad], wrench_d K x 6 [N, Nm], the gripper column
+    K [m] (default 0: closed), frame k at t_obs_us + k * frame_period_us."""
     c = ffi.new("tao_core_chunk_t *")
     k = len(q_target)
     if k != len(wrench_d):
@@ -80,6 +81,8 @@ def make_chunk(seq: int, t_obs_us: int, q_target, wrench_d, p_contact: float, fr
     for i in range(k):
         c.q_target[i][0:NJ] = [float(v) for v in q_target[i]]
         c.wrench_d[i][0:6] = [float(v) for v in wrench_d[i]]
+    if gripper is not None:
+        c.gripper[0:k] = [float(v) for v in gripper]
     c.p_contact = float(p_contact)
     return c
 
@@ -98,8 +101,10 @@ class Core:
 
     def step(self, cycle: int, t_us: int, q: Sequence[float], wrench_raw: Sequence[float],
              qd: Optional[Sequence[float]] = None, tau: Optional[Sequence[float]] = None,
-             feedback_fresh: bool = True, commands: int = 0, chunk=None, num_joints: int = NJ):
-        """One control cycle; returns a copy of the output (cdata ``tao_core_output_t *``)."""
+             feedback_fresh: bool = True, commands: int = 0, chunk=None, num_joints: int = NJ,
+             gripper_opening: Optional[float] = None):
+        """One control cycle; returns a copy of the output (cdata ``tao_core_output_t *``). gripper_opening: the
+        measured opening [m] (None: no gripper feedback)."""
         i = self._in
         i.cycle, i.t_us = int(cycle), int(t_us)
         i.joints.num_joints = num_joints
@@ -110,6 +115,8 @@ class Core:
         i.feedback_fresh = 1 if feedback_fresh else 0
         i.commands = int(commands)
         i.chunk = chunk if chunk is not None else ffi.NULL
+        i.gripper_fresh = 0 if gripper_opening is None else 1
+        i.gripper_opening = 0.0 if gripper_opening is None else float(gripper_opening)
         lib.tao_core_step(self._state, i, self._out)
         out = ffi.new("tao_core_output_t *")
         out[0] = self._out[0]

@@ -16,6 +16,7 @@ struct Entry {
 const Entry kTasks[] = {
     {"pump", make_pump_task},
     {"wipe", make_wipe_task},
+    {"blind_box", make_blind_box_task},
 };
 }  // namespace
 

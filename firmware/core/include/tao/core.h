@@ -10,6 +10,7 @@
  *   -> 3 reference q_pos(t), F_d(t) -> RUN: 4 gate g = [p_c >= eta] -> g ? 5 admittance (e), target pose, DLS IK,
  *      q_cmd_prev + dt qd : 6 q_pos (+ w(s) residual after contact) -> 7 limiter -> q_cmd
  *   HOLD / FAULT: 7 decelerate and hold -> the output (step 8, the joint command on the bus, is the caller's).
+ *   Beside the joints, the chunk's gripper column: 3 reference -> 7 clamp and rate limit, or hold (gripper.h).
  * The admittance Jacobian and the IK use q_cmd_prev (what the position-controlled arm was told), the F/T
  * sensor orientation uses the measured q (the tool's weight acts on the real arm).
  * Same params and same input sequence -> bit-identical outputs (same binary). Two arms = two tao_core_t.
@@ -24,6 +25,7 @@
 #include "tao/admittance.h"
 #include "tao/ftcomp.h"
 #include "tao/gate.h"
+#include "tao/gripper.h"
 #include "tao/kin.h"
 #include "tao/refproc.h"
 #include "tao/safety.h"
@@ -74,6 +76,10 @@ typedef struct {
   int32_t feedback_fresh;         /* 1 if new, E2E-valid joint and wrench frames arrived for this cycle */
   uint32_t commands;              /* TAO_CMD_* bits */
   const tao_core_chunk_t *chunk;  /* a chunk that arrived since the last cycle, or NULL; read during the call only */
+  /* Appended for the gripper (replay reads the inputs of older records: keep new fields last). */
+  double gripper_opening;         /* measured gripper opening [m] (the newest GRIPPER_STATE) */
+  int32_t gripper_fresh;          /* 1 if a new, valid gripper state arrived for this cycle (the command starts at
+                                   * the first one) */
 } tao_core_input_t;
 
 /* Per-cycle telemetry (not needed to drive the arm; for tuning, plots and logs). */
@@ -115,6 +121,11 @@ typedef struct {
   double blend_s;                 /* s in [0, 1] (1 when no blend runs) */
   uint32_t fault_count[TAO_FAULT_COUNT]; /* cycles on which each fault bit was raised, since init */
   tao_core_telemetry_t tel;
+  /* Appended for the gripper (the record compares older logs over their shorter layout: keep new fields last). */
+  double gripper_cmd;             /* opening command [m] (tao/gripper.h; meaningful when gripper_mode != NONE) */
+  double gripper_ref;             /* the chunk's column at t, clamped to the gripper's range [m] */
+  int32_t gripper_mode;           /* tao_gripper_mode_t: none (no command yet), follow, hold */
+  int32_t gripper_limited;        /* 1: the rate limit shaped gripper_cmd this cycle */
 } tao_core_output_t;
 
 /* The whole state of one arm's core. A plain value: copy it, put it in static memory, hash it. */
@@ -125,6 +136,7 @@ typedef struct {
   tao_admittance_state_t adm;
   tao_gate_state_t gate;
   tao_refproc_state_t ref;
+  tao_gripper_state_t grip;
   /* States */
   tao_safety_mode_t modes;        /* the mode machine (safety.h) */
   int32_t have_cycle;             /* 0 before the first step */

@@ -32,6 +32,8 @@ extern "C" {
 #define TAO_CHUNK_MAX_FRAMES 64          /* = tao.chunk_t.MAX_FRAMES */
 #define TAO_CHUNK_PERIOD_MIN_US 1000     /* frame period bounds [us]: one control period at 1 kHz ... */
 #define TAO_CHUNK_PERIOD_MAX_US 1000000  /* ... to 1 s (above it a 30 Hz chunk is a unit error, ms for us) */
+#define TAO_CHUNK_GRIPPER_MAX_M 0.2      /* gripper column bound [m]: no gripper of this arm opens wider (the G1's
+                                          * 0.10 m); beyond is a unit error (mm for m). An arm's own limit: gripper.h */
 #define TAO_REFPROC_MAX_DEGREE 7
 
 /* One policy prediction for one arm (paper eq. 3), as the core consumes it. The firmware's I/O decodes the
@@ -47,14 +49,16 @@ typedef struct {
   double q_target[TAO_CHUNK_MAX_FRAMES][TAO_KIN_NJ]; /* nominal joint targets of frame k [rad] */
   double wrench_d[TAO_CHUNK_MAX_FRAMES][6];         /* desired wrench of frame k, controller frame [N, Nm] */
   double p_contact;         /* contact probability p_c [-], 0..1 */
+  double gripper[TAO_CHUNK_MAX_FRAMES];             /* gripper opening target of frame k [m] (tao/gripper.h) */
 } tao_core_chunk_t;
 
 /* What is wrong with a chunk's form, first failure in this order. */
 typedef enum {
   TAO_CORE_CHUNK_OK = 0,
   TAO_CORE_CHUNK_BAD_SIZE,      /* num_joints != TAO_KIN_NJ, num_frames outside 1..TAO_CHUNK_MAX_FRAMES */
-  TAO_CORE_CHUNK_BAD_NONFINITE, /* NaN or Inf in p_contact, a target or a wrench of frames 0..K-1 */
-  TAO_CORE_CHUNK_BAD_RANGE,     /* p_contact outside [0, 1], frame period outside [TAO_CHUNK_PERIOD_MIN_US, MAX_US] */
+  TAO_CORE_CHUNK_BAD_NONFINITE, /* NaN or Inf in p_contact, a target, a wrench or a gripper opening of frames 0..K-1 */
+  TAO_CORE_CHUNK_BAD_RANGE,     /* p_contact outside [0, 1], frame period outside [TAO_CHUNK_PERIOD_MIN_US, MAX_US],
+                                 * a gripper opening outside [0, TAO_CHUNK_GRIPPER_MAX_M] */
 } tao_core_chunk_check_t;
 
 /* The one check of a chunk's form (independent of the arm's configuration): the firmware's io thread rejects

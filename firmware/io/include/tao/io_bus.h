@@ -2,7 +2,8 @@
  *
  * Per control cycle the robot (the emulator, or a real arm) puts on the bus: JOINT_STATE and WRENCH stamped
  * with the low byte of the cycle index, and SYNC carrying the full cycle index; the firmware answers with one
- * JOINT_CMD stamped with the same low byte. Lockstep (the robot is the clock): io_bus_wait_cycle() blocks until
+ * JOINT_CMD stamped with the same low byte. A gripper adds GRIPPER_STATE (robot, every 10th cycle, between SYNC and
+ * JOINT_STATE) and GRIPPER_CMD (firmware, every 10th cycle, before that cycle's JOINT_CMD): 100 Hz. Lockstep (the robot is the clock): io_bus_wait_cycle() blocks until
  * SYNC(k) and the feedback of cycle k are in (in either order), the firmware steps the core once and sends
  * JOINT_CMD(k); the robot advances only then. Real time: io_bus_poll() drains whatever arrived without blocking
  * and keeps the newest feedback.
@@ -31,7 +32,9 @@ typedef struct {
   tao_can_joint_state_t js;
   tao_can_wrench_t wr;
   tao_can_sync_t sync;
+  tao_can_gripper_state_t gs;   /* the newest GRIPPER_STATE (status 0 until one arrived) */
   int js_new, wr_new, sync_new; /* set on arrival, cleared by io_bus_take_feedback() */
+  int gs_new;                   /* set on arrival, cleared by the cycle that records it */
   int64_t sync_rx_ns;         /* CLOCK_MONOTONIC arrival of the newest SYNC [ns] (the real-time phase lock) */
   int estop_robot;            /* 1 once the robot sent ESTOP active */
   uint64_t frames_ok;         /* accepted frames */
@@ -58,6 +61,9 @@ int io_bus_wait_cycle(io_bus_t *b, int64_t timeout_us, int64_t feedback_timeout_
 /* Send JOINT_CMD for cycle `cycle` (low byte on the wire). 0 ok, else counted in tx_fail. NaN never goes out:
  * the encoder refuses it (then nothing is sent and the robot's command watchdog holds the arm). */
 int io_bus_send_cmd(io_bus_t *b, uint32_t cycle, uint8_t mode, const double q_cmd_rad[TAO_CAN_NJ]);
+
+/* Send GRIPPER_CMD for cycle `cycle`: mode (tao_can_grip_mode_t) and opening [m]. 0 ok, else counted in tx_fail. */
+int io_bus_send_gripper(io_bus_t *b, uint32_t cycle, uint8_t mode, double opening_m);
 
 #ifdef __cplusplus
 }

@@ -53,6 +53,7 @@ typedef struct {
   int64_t chunk_seq;
   double q[TAO_KIN_NJ], qd[TAO_KIN_NJ], q_cmd[TAO_KIN_NJ];
   double wrench_ext[6], p_tool[3], R_tool[9];
+  double gripper_opening, gripper_force, gripper_cmd; /* measured [m], [N]; commanded [m] */
 } io_state_t;
 
 enum { IO_TELEMETRY_BATCH_MAX = 64 };
@@ -87,6 +88,9 @@ typedef struct {
   int8_t arm, feedback_fresh;
   int32_t joint_status, wrench_status, commands;
   double q[TAO_KIN_NJ], qd[TAO_KIN_NJ], tau[TAO_KIN_NJ], wrench_raw[6];
+  double gripper_opening, gripper_force; /* the newest GRIPPER_STATE [m], [N] */
+  int32_t gripper_status;                /* its GRIP_STATUS bits (0: none yet) */
+  int8_t gripper_fresh;                  /* 1: a new valid one arrived for this cycle */
 } io_rec_input_t;
 
 typedef struct {

@@ -72,6 +72,14 @@ typedef struct {
   double inertia[6]; /* ixx, iyy, izz, ixy, ixz, iyz */
 } tao_inertial_t;
 
+/* A tool's parallel gripper, from the prismatic finger joints of its URDF (both fingers move symmetrically:
+ * opening = the distance between the pads = the sum of the finger joints). All zero for a tool without one. */
+typedef struct {
+  double opening_max; /* largest opening [m]: the sum of the fingers' upper limits (0 = no gripper) */
+  double rate_max;    /* opening rate with both fingers at their velocity limits [m/s] */
+  double force_max;   /* a finger drive's force limit (the grasp force) [N] */
+} tao_kin_gripper_t;
+
 /* A complete chain: base -> arm base -> 7 joints -> flange -> sensor -> tool. A plain value
  * (no pointers), filled from the generated table by tao_kin_chain_init(). */
 typedef struct {
@@ -82,6 +90,7 @@ typedef struct {
   tao_pose_t T_flange_sensor;       /* link 7 -> F/T sensor frame */
   tao_pose_t T_sensor_tool;         /* sensor frame -> tool centre point */
   tao_inertial_t tool_inertial;     /* everything the sensor carries (mount + tool), in the sensor frame */
+  tao_kin_gripper_t gripper;        /* the tool's fingers (zeros: none) */
 } tao_kin_chain_t;
 
 /* Fill `chain` for an arm and tool. TAO_KIN_EINVAL for bad enums. */

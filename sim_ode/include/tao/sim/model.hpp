@@ -6,6 +6,8 @@
 //
 // Which URDF joints become ODE joints:
 //   - actuated joints (the command order of the bus)      -> dJointHinge / dJointSlider between parent and child;
+//   - a gripper's finger joints (prismatic, of the tool)   -> dJointSlider: each finger its own body, driven by the
+//     gripper's drive (gripper.hpp), not by the arm's servos;
 //   - the F/T joint (a fixed joint: link 7 -> sensor/tool) -> by FtModel: merged, the sensor reading from the
 //     Newton-Euler equations of the tool side (default), or a dJointFixed whose ODE feedback is the reading;
 //   - every other joint (fixed, or movable but locked)     -> merged: the child's links join the parent's body.
@@ -86,6 +88,7 @@ enum class FtModel { kNewtonEuler, kJointFeedback };
 
 struct ModelOptions {
   std::vector<std::string> actuated;          // joint names, in bus order
+  std::vector<std::string> fingers;           // a gripper's finger joints (prismatic): own bodies and sliders
   std::map<std::string, double> locked;       // other movable joints: value [rad|m] (default 0)
   std::string ft_joint;       // fixed joint that is the wrist F/T sensor ("" = none)
   FtModel ft_model = FtModel::kNewtonEuler;
@@ -117,22 +120,35 @@ class Model {
   int num_joints() const { return static_cast<int>(act_.size()); }
   const Tree::Joint& joint_def(int i) const { return tree_.joints[static_cast<size_t>(act_[static_cast<size_t>(i)].tree_joint)]; }
   ActJoint& act(int i) { return act_[static_cast<size_t>(i)]; }
-  double q(int i) const;   // joint position [rad|m]
-  double qd(int i) const;  // joint velocity [rad/s|m/s]
+  double q(int i) const { return joint_position(act_[static_cast<size_t>(i)]); }  // joint position [rad|m]
+  double qd(int i) const { return joint_rate(act_[static_cast<size_t>(i)]); }     // joint velocity [rad/s|m/s]
   // Torque [Nm] (force [N]) the actuator and its stops apply to the child along the axis, last step.
-  double tau(int i) const;
+  double tau(int i) const { return joint_effort(act_[static_cast<size_t>(i)]); }
+  // The gripper's fingers (ModelOptions::fingers, in that order): slider position [m], rate [m/s], and the force
+  // its drive and stops apply to the finger along the axis [N] (+ = opening), last step.
+  int num_fingers() const { return static_cast<int>(fingers_.size()); }
+  const Tree::Joint& finger_def(int i) const { return tree_.joints[static_cast<size_t>(fingers_[static_cast<size_t>(i)].tree_joint)]; }
+  ActJoint& finger(int i) { return fingers_[static_cast<size_t>(i)]; }
+  double finger_q(int i) const { return joint_position(fingers_[static_cast<size_t>(i)]); }
+  double finger_qd(int i) const { return joint_rate(fingers_[static_cast<size_t>(i)]); }
+  double finger_force(int i) const { return joint_effort(fingers_[static_cast<size_t>(i)]); }
+  int finger_of_geom(dGeomID g) const;  // the finger a collision geom belongs to, or -1
+  // The body that carries the tool's housing (the F/T joint's child link): link 7's body (kNewtonEuler) or the
+  // separate tool body (kJointFeedback). nullptr without an F/T joint.
+  dBodyID tool_body() const;
   // Before each dWorldStep: remember every joint's axis, anchor and child CoM, the configuration ODE forms its
   // constraint Jacobian in, so tau() projects the feedback on the axis it was computed for (the axis a fast
   // joint has after the step leaks the hinge's normal reaction torques into the reading); and the F/T body's
   // pose and velocities, from which ft_wrench() takes the step's accelerations.
   void capture_joint_frames();
 
-  // Teleport every body to the forward kinematics of q (locked joints at their values), velocities zero.
-  void set_configuration(const std::vector<double>& q);
+  // Teleport every body to the forward kinematics of q (and the fingers' positions [m], default 0; locked joints
+  // at their values), velocities zero.
+  void set_configuration(const std::vector<double>& q, const std::vector<double>& fingers = {});
   // World pose of any link from the current ODE state (static links: from the build pose).
   Pose link_pose(int link) const;
   // Forward kinematics from joint values alone (same tree, no ODE): T_world_link for every link.
-  std::vector<Pose> fk(const std::vector<double>& q) const;
+  std::vector<Pose> fk(const std::vector<double>& q, const std::vector<double>& fingers = {}) const;
 
   bool has_ft() const { return ft_link_ >= 0; }
   FtModel ft_model() const { return opt_.ft_model; }
@@ -141,8 +157,10 @@ class Model {
   bool is_tool_geom(dGeomID g) const;
   // Wrench the tool side applies to link 7 through the F/T joint over the last step of length h_s [s]:
   // moments about the sensor origin; (f [N], tau [Nm]) in the sensor frame. kNewtonEuler needs the step's
-  // contact forces on the tool's geoms: their sum f_contact_w [N] and moment about the world origin
-  // m_contact_w [Nm], world frame (kJointFeedback ignores them: the joint's feedback already holds them).
+  // external forces on the tool side (its geoms' contacts, a grasp constraint on its body): their sum
+  // f_contact_w [N] and moment about the world origin m_contact_w [Nm], world frame (kJointFeedback ignores
+  // them: the joint's feedback already holds them). The tool side is every body beyond the F/T joint: the part
+  // of link 7's body that is tool, and a gripper's fingers on their own bodies with their own accelerations.
   void ft_wrench(const Eigen::Vector3d& f_contact_w, const Eigen::Vector3d& m_contact_w, double h_s,
                  double wrench_sensor[6]) const;
   // Inertial of everything beyond the F/T joint, CoM and inertia in the sensor frame.
@@ -159,6 +177,19 @@ class Model {
   double total_moving_mass() const;
 
  private:
+  // A tool-side body of its own beyond the F/T joint (kNewtonEuler: a gripper's finger): its inertial in its body
+  // frame and its state before the last step.
+  struct ToolPiece {
+    int body = -1;
+    Inertial in_body;
+    Pose pose0 = Pose::Identity();
+    Eigen::Vector3d v0 = Eigen::Vector3d::Zero(), w0 = Eigen::Vector3d::Zero();
+  };
+  static double joint_position(const ActJoint& a);
+  static double joint_rate(const ActJoint& a);
+  static double joint_effort(const ActJoint& a);
+  void create_joint(dWorldID world, ActJoint* a);
+
   Tree tree_;
   ModelOptions opt_;
   std::vector<Body> bodies_;
@@ -166,8 +197,11 @@ class Model {
   std::vector<Pose> T_body_link_;     // link -> constant pose in its body
   std::vector<Pose> T_world_link0_;   // build pose (q = 0)
   std::vector<ActJoint> act_;
+  std::vector<ActJoint> fingers_;
   std::vector<dGeomID> geoms_;
   std::vector<char> geom_is_tool_;    // per geoms_ entry
+  std::vector<int> geom_finger_;      // per geoms_ entry: its finger, or -1
+  std::vector<ToolPiece> ft_pieces_;  // kNewtonEuler: the tool side's bodies of their own
   dJointID ft_joint_ = nullptr;       // kJointFeedback only
   dJointFeedback ft_feedback_{};
   int ft_link_ = -1, ft_parent_body_ = -1, ft_child_body_ = -1;  // kNewtonEuler: parent == child body

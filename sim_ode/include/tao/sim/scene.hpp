@@ -8,6 +8,7 @@
 
 #include "tao/sim/contact.hpp"
 #include "tao/sim/ft_sensor.hpp"
+#include "tao/sim/gripper.hpp"
 #include "tao/sim/model.hpp"
 #include "tao/sim/servo.hpp"
 
@@ -29,7 +30,10 @@ struct RobotSpec {
   Pose T_world_base = Pose::Identity();
 };
 
-enum class ObjectKind { kBox, kSphere, kCylinder, kPlane, kPump };
+// kPump, kCan, kBin are a task's objects: its task builds them (pump: the spring head; blind_box: a can of the
+// task's mass, size = radius, height like a cylinder; an open bin, size = its outer box, walls of the task's
+// thickness).
+enum class ObjectKind { kBox, kSphere, kCylinder, kPlane, kPump, kCan, kBin };
 
 struct PumpSpec {
   Eigen::Vector3d head_size{0.03, 0.03, 0.02};  // head box, full lengths [m]
@@ -113,6 +117,7 @@ struct SceneSpec {
   bool has_robot = true;
   RobotSpec robot;
   ServoParams servo;
+  GripperParams gripper;         // the tool's fingers, if it has any (gripper.hpp)
   FtSensorParams ft;
   std::vector<Material> materials;
   std::vector<MaterialPair> pairs;

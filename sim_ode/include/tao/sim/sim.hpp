@@ -20,6 +20,7 @@
 
 #include "tao/sim/contact.hpp"
 #include "tao/sim/ft_sensor.hpp"
+#include "tao/sim/gripper.hpp"
 #include "tao/sim/model.hpp"
 #include "tao/sim/rng.hpp"
 #include "tao/sim/scene.hpp"
@@ -58,6 +59,9 @@ struct ObjectState {
   double pump_force = 0.0;                 // pump: contact force pressing the head along its travel [N]
   double ink_left = 0.0;                   // wipe (board): target ink left, fraction of the initial [-]
   double ink_box[4] = {0, 0, 0, 0};        // wipe: bounding box of the dirty target cells, board frame [m]
+  int can_full = -1;                       // blind_box: 1 full, 0 empty, -1 not a can
+  int in_bin = -1;                         // blind_box: the scene object (a bin) the can rests in, -1 none
+  bool grasped = false;                    // held by the gripper's grasp constraint (gripper.hpp)
 };
 
 struct Event {
@@ -78,6 +82,9 @@ class Sim {
 
   // One control period: the command that arrived for it (nullptr: none), and the e-stop input.
   void step(const Command* cmd, bool estop_active);
+  // A gripper command that arrived for the coming period (GRIPPER_CMD, 100 Hz): applied by the next step() unless
+  // a fault holds the gripper; the drive keeps it until the next one. Ignored without a gripper.
+  void command_gripper(GripperMode mode, double opening_m);
 
   int64_t cycle() const { return cycle_; }
   double time_s() const { return static_cast<double>(cycle_) * scene_.dt_control; }
@@ -112,6 +119,7 @@ class Sim {
   const Model& model() const { return model_; }
   Servo& servo() { return servo_; }
   const Servo& servo() const { return servo_; }
+  const Gripper& gripper() const { return gripper_; }
   dWorldID world() const { return world_; }
   dBodyID object_body(int i) const;
   void set_external_force(int object, const Eigen::Vector3d& force_world);  // held until changed
@@ -147,6 +155,11 @@ class Sim {
   bool has_robot_ = false;
   Model model_;
   Servo servo_;
+  Gripper gripper_;
+  bool gripper_cmd_new_ = false;
+  GripperMode gripper_cmd_mode_ = GripperMode::kHold;
+  double gripper_cmd_opening_ = 0.0;
+  std::vector<dBodyID> object_bodies_;  // per scene object (nullptr: static): what the gripper can grasp
   FtSensor ft_;
   MaterialTable materials_;
   int robot_material_ = 0;
