@@ -317,6 +317,19 @@ void WipeTask::texture(std::vector<uint8_t>* rgb) const {
     }
 }
 
+void WipeTask::appearance(std::vector<ObjectAppearance>* out) const {
+  if (board_ < 0) return;
+  // The grid's cells tile the face (cell col ix along +x from -x/2, row iy along +y from -y/2: the hook's kTop
+  // layout); where the board is not a whole number of cells long, the texture stretches by under one cell.
+  ObjectAppearance a;
+  a.object = board_;
+  a.surface = ObjectAppearance::Surface::kTop;
+  a.width = nx_;
+  a.height = ny_;
+  texture(&a.rgb);
+  out->push_back(std::move(a));
+}
+
 std::unique_ptr<Task> make_wipe_task() { return std::make_unique<WipeTask>(); }
 
 }  // namespace tao::sim

@@ -56,6 +56,8 @@ class WipeTask final : public Task {
   void truth(std::vector<ObjectState>* objects) const override;
   void evaluate() override;
   void finish() override;
+  // The board's top face shows the ink: texture() on the board's +z face, every rendered frame.
+  void appearance(std::vector<ObjectAppearance>* out) const override;
 
   // The ink grid: nx x ny cells, row-major (ix + nx iy), cell (0, 0) at the board's (-x, -y) corner.
   int nx() const { return nx_; }
