@@ -52,7 +52,7 @@ tao_warnings(tao_render)
 
 set(TAO_SIM_SCENES ${CMAKE_CURRENT_SOURCE_DIR}/scenes)
 
-foreach(t physics robot scene ft_sensor ft_model task variant wipe)
+foreach(t physics robot scene ft_sensor ft_model task variant wipe gripper)
   tao_add_gtest(tao_sim_${t}_test tests/${t}_test.cpp)
   target_link_libraries(tao_sim_${t}_test PRIVATE tao_sim_core)
   target_compile_definitions(tao_sim_${t}_test PRIVATE TAO_SOURCE_DIR="${CMAKE_SOURCE_DIR}")

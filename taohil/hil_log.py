@@ -13,7 +13,8 @@ import hashlib
 import lcm
 import numpy as np
 
-from tao import event_t, io_stats_t, rec_chunk_t, rec_input_t, rec_output_t, state_t, telemetry_batch_t
+from tao import (event_t, io_stats_t, rec_chunk_t, rec_chunk_v0_t, rec_input_t, rec_input_v0_t, rec_output_t,
+                 state_t, telemetry_batch_t)
 
 ARMS = {0: "RIGHT", 1: "LEFT"}
 MODES = {0: "INIT", 1: "HOLD", 2: "RUN", 3: "FAULT"}
@@ -46,6 +47,25 @@ class FirmwareLog:
     states: dict            # arm -> list of state_t
 
 
+def _decode_either(today, before, data: bytes):
+    """A record of today's layout, or of the one before the gripper (lcmtypes/tao_rec_v0.lcm: an LCM fingerprint
+    differs with the members, so an old log's messages decode only with the old type)."""
+    try:
+        return today.decode(data)
+    except ValueError:
+        return before.decode(data)
+
+
+def decode_rec_chunk(data: bytes):
+    """TAO_REC_CHUNK of any recorded layout: rec_chunk_t, or rec_chunk_v0_t (no gripper column)."""
+    return _decode_either(rec_chunk_t, rec_chunk_v0_t, data)
+
+
+def decode_rec_input(data: bytes):
+    """TAO_REC_INPUT of any recorded layout: rec_input_t, or rec_input_v0_t (no gripper feedback)."""
+    return _decode_either(rec_input_t, rec_input_v0_t, data)
+
+
 def read(path: str) -> FirmwareLog:
     tel = collections.defaultdict(list)
     states = collections.defaultdict(list)
@@ -61,7 +81,7 @@ def read(path: str) -> FirmwareLog:
         elif ch == "TAO_IO_STATS":
             stats.append(io_stats_t.decode(ev.data))
         elif ch == "TAO_REC_CHUNK":
-            chunks.append(rec_chunk_t.decode(ev.data))
+            chunks.append(decode_rec_chunk(ev.data))
     out = {}
     for arm, msgs in tel.items():
         out[arm] = Telemetry(
@@ -112,14 +132,15 @@ def first_difference(path_a: str, path_b: str, channels=("TAO_REC_INPUT", "TAO_R
     def entries(p):
         return [(e.channel, e.data) for e in lcm.EventLog(p, "r") if e.channel in channels]
     ea, eb = entries(path_a), entries(path_b)
-    decoders = {"TAO_REC_INPUT": rec_input_t, "TAO_REC_CHUNK": rec_chunk_t, "TAO_REC_OUTPUT": rec_output_t,
-                "TAO_TELEMETRY_RIGHT": telemetry_batch_t, "TAO_TELEMETRY_LEFT": telemetry_batch_t}
+    decoders = {"TAO_REC_INPUT": decode_rec_input, "TAO_REC_CHUNK": decode_rec_chunk,
+                "TAO_REC_OUTPUT": rec_output_t.decode, "TAO_TELEMETRY_RIGHT": telemetry_batch_t.decode,
+                "TAO_TELEMETRY_LEFT": telemetry_batch_t.decode}
     for i, (a, b) in enumerate(zip(ea, eb)):
         if a == b:
             continue
         if a[0] != b[0]:
             return i, f"{a[0]} vs {b[0]}", "channel", None, None
-        d = _field_difference(decoders[a[0]].decode(a[1]), decoders[a[0]].decode(b[1]))
+        d = _field_difference(decoders[a[0]](a[1]), decoders[a[0]](b[1]))
         return (i, a[0]) + (d if d else ("?", None, None))
     if len(ea) != len(eb):
         return min(len(ea), len(eb)), "length", "entries", len(ea), len(eb)

@@ -18,7 +18,7 @@ target_link_libraries(tao_core PUBLIC m)
 
 # Stage tests on the Cartesian law alone need no kinematics; the cycle tests link tao_kin.
 tao_add_gtest(test_core_stages tests/test_admittance.cpp tests/test_gate.cpp tests/test_ftcomp.cpp
-              tests/test_refproc.cpp tests/test_safety_limit.cpp)
+              tests/test_refproc.cpp tests/test_safety_limit.cpp tests/test_gripper.cpp)
 target_link_libraries(test_core_stages PRIVATE tao_core)
 if(TARGET tao_kin)
   target_link_libraries(tao_core PUBLIC tao_kin)

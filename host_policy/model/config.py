@@ -60,9 +60,9 @@ class PolicyConfig:
     dit_layers: int = 4  # DiT blocks
     # Outputs and inputs of the policy (paper eq. 3).
     chunk_k: int = 16  # K: frames per chunk (30 Hz frames)
-    act_dim: int = 7  # joint targets per frame [rad] (G1 arm joint1..7)
+    act_dim: int = 8  # per frame: joint targets [rad] (G1 arm joint1..7) + gripper opening target [m]
     wrench_dim: int = 6  # wrench per sample: force [N] x,y,z, torque [Nm] x,y,z
-    state_dim: int = 14  # robot state s_t: q [rad] (7) and qdot [rad/s] (7)
+    state_dim: int = 15  # robot state s_t: q [rad] (7), qdot [rad/s] (7), gripper opening [m] (1)
     hist_h: int = 32  # H: wrench history samples F_{t-H:t}
     hist_ch: int = 32  # channels of the 1D-CNN history encoder
     hist_k: int = 5  # kernel of both history convolutions (stride 2, no padding)
@@ -123,7 +123,7 @@ def tiny_config(variant: Fusion = Fusion.FFILM, **kw) -> PolicyConfig:
     """A few-thousand-parameter network for fast equivalence tests: every code path, minimal sizes."""
     base = dict(variant=variant, n_cams=2, img_h=16, img_w=8, conv1_ch=4, conv1_k=2, conv2_ch=6, conv2_k=2,
                 conv3_k=2, vocab=32, text_len=3, d_model=16, n_heads=2, d_ff=24, backbone_layers=1, dit_layers=2,
-                chunk_k=5, act_dim=7, state_dim=5, hist_h=12, hist_ch=5, hist_k=3, flow_steps=3, n_experts=3,
+                chunk_k=5, act_dim=8, state_dim=5, hist_h=12, hist_ch=5, hist_k=3, flow_steps=3, n_experts=3,
                 top_k=2)
     base.update(kw)
     return PolicyConfig(**base)

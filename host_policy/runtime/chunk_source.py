@@ -35,6 +35,7 @@ class Prediction:
     q_target: np.ndarray  # (K, 7) joint targets [rad]
     wrench_d: np.ndarray  # (K, 6) desired wrench, controller (base) frame [N, Nm]; environment-on-tool convention
     p_contact: float      # contact probability [-]
+    gripper: np.ndarray | None = None  # (K,) gripper opening targets [m] (0 = closed); None: hold the measured one
 
 
 class Policy:
@@ -61,8 +62,10 @@ def check_state(s: state_t, last_utime: int | None) -> str | None:
 
 def make_chunk(pred: Prediction, state: state_t, seq: int, utime: int, model_id: str) -> chunk_t:
     k = pred.q_target.shape[0]
-    if pred.q_target.shape != (k, NUM_JOINTS) or pred.wrench_d.shape != (k, 6):
-        raise ValueError(f"prediction shapes {pred.q_target.shape}, {pred.wrench_d.shape}: want (K,7), (K,6)")
+    gripper = np.full(k, float(state.gripper_opening)) if pred.gripper is None else np.asarray(pred.gripper, float)
+    if pred.q_target.shape != (k, NUM_JOINTS) or pred.wrench_d.shape != (k, 6) or gripper.shape != (k,):
+        raise ValueError(f"prediction shapes {pred.q_target.shape}, {pred.wrench_d.shape}, {gripper.shape}: "
+                         "want (K,7), (K,6), (K,)")
     m = chunk_t()
     m.utime = int(utime)
     m.seq = int(seq)
@@ -74,6 +77,7 @@ def make_chunk(pred: Prediction, state: state_t, seq: int, utime: int, model_id:
     m.num_joints = NUM_JOINTS
     m.q_target = [[float(v) for v in row] for row in pred.q_target]
     m.wrench_d = [[float(v) for v in row] for row in pred.wrench_d]
+    m.gripper = [float(v) for v in gripper]
     m.p_contact = float(pred.p_contact)
     m.model_id = model_id
     return m

@@ -59,8 +59,16 @@ void Gripper::apply() {
     double v_sp = 0.0, f_max = jd.effort * p_.effort_scale;
     if (mode_ == GripperMode::kDisabled) f_max = p_.coulomb;
     else v_sp = std::clamp(p_.kp * (x_sp - x), -v_max, v_max);
-    dJointSetSliderParam(model_->finger(i).joint, dParamVel, v_sp);
-    dJointSetSliderParam(model_->finger(i).joint, dParamFMax, f_max);
+    // At a stop ODE's limit row replaces the motor row and fakes the motor by an explicit F_max
+    // (dxJointLimitMotor): driven away from the stop, that impulse (20 N on 50 g: 0.4 m/s in one step) beats
+    // the rate limit. So a stop is on only while the finger is at it and driven into it (the servo's hinges
+    // lift theirs the same way); set hi first so that lo <= hi holds at every call.
+    const dJointID j = model_->finger(i).joint;
+    const bool lo_on = x <= jd.lower && v_sp <= 0.0, hi_on = x >= jd.upper && v_sp >= 0.0;
+    dJointSetSliderParam(j, dParamHiStop, hi_on ? jd.upper : dInfinity);
+    dJointSetSliderParam(j, dParamLoStop, lo_on ? jd.lower : -dInfinity);
+    dJointSetSliderParam(j, dParamVel, v_sp);
+    dJointSetSliderParam(j, dParamFMax, f_max);
   }
 }
 

@@ -103,6 +103,15 @@ bool resolve(SceneSpec* sc, const std::string& path, Target* t, std::string* err
       t->text_is_path = true;
     }
     if (field == "tool_material") t->text = &sc->robot.tool_material;
+  } else if (p[0].rfind("light[", 0) == 0 && p.size() == 2) {
+    // light[i].flicker_hz[0 | 1], light[i].flicker_depth[0 | 1]: the cameras' lights (the flickering-light OOD)
+    std::string lights;
+    int li = -1;
+    if (!split_index(p[0], &lights, &li) || li < 0 || li >= static_cast<int>(sc->render.lights.size()))
+      return fail("no [[light]] " + p[0] + " in the scene");
+    LightSpec& l = sc->render.lights[static_cast<size_t>(li)];
+    if (field == "flicker_hz") t->number = element(l.flicker_hz, 2);
+    if (field == "flicker_depth") t->number = element(l.flicker_depth, 2);
   } else if (p[0] == "task" && p.size() == 2) {
     auto it = sc->task.params.find(field);
     if (it == sc->task.params.end()) return fail("no [task.params] key '" + field + "'");
@@ -130,6 +139,12 @@ bool check(const SceneSpec& sc, std::string* err) {
     if (!(m.stiffness > 0 && m.damping > 0 && m.mu >= 0)) return bad("material." + m.name + ": stiffness, damping must be positive, mu >= 0");
   for (const auto& mp : sc.pairs)
     if (!(mp.mu >= 0)) return bad("pair." + mp.a + "." + mp.b + ".mu: must be >= 0");
+  for (size_t i = 0; i < sc.render.lights.size(); ++i) {
+    const LightSpec& l = sc.render.lights[i];
+    if (!(l.flicker_hz[0] >= 0 && l.flicker_hz[0] <= l.flicker_hz[1] && l.flicker_depth[0] >= 0 &&
+          l.flicker_depth[0] <= l.flicker_depth[1] && l.flicker_depth[1] <= 1))
+      return bad("light[" + std::to_string(i) + "]: flicker ranges need 0 <= lo <= hi (depth <= 1)");
+  }
   for (const auto& o : sc.objects) {
     const std::string w = "object." + o.name;
     if (o.kind != ObjectKind::kPlane && o.kind != ObjectKind::kPump) {

@@ -28,6 +28,7 @@ def chunk(seq, utime=None, frames=4, nj=7, p=0.0, q=0.1, arm=0):
     m.num_joints = nj
     m.q_target = [[q] * nj for _ in range(frames)]
     m.wrench_d = [[0.0] * 6 for _ in range(frames)]
+    m.gripper = [0.0] * frames
     m.p_contact = p
     m.model_id = "test"
     return m

@@ -6,9 +6,9 @@ import os
 import lcm
 import numpy as np
 import pytest
-from tao import rec_chunk_t, rec_meta_t, rec_output_t
+from tao import rec_meta_t, rec_output_t
 
-from taohil import replay
+from taohil import hil_log, replay
 from taohil.env import ROOT
 
 FIXTURE = os.path.join(ROOT, "tests", "fixtures", "replay_pre_structure.lcmlog.xz")
@@ -31,7 +31,7 @@ def test_the_fixture_covers_contact_entry_exit_and_several_chunks(log):
             gate.append(m.gate)
             faults |= m.faults
         elif e.channel == "TAO_REC_CHUNK":
-            chunks.append(rec_chunk_t.decode(e.data).cycle)
+            chunks.append(hil_log.decode_rec_chunk(e.data).cycle)  # the layout before the gripper
     d = np.diff(np.array(gate))
     assert np.count_nonzero(d == 1) == 1 and np.count_nonzero(d == -1) == 1, "one contact entry and one exit"
     assert len(chunks) >= 3 and faults == 0

@@ -324,6 +324,52 @@ TEST(CoreCycle, InvalidChunksAreRejectedCountedAndNeverReachQcmd) {
   ExpectCommandWithinLimits(h.p, h.log, 0);
 }
 
+// The chunk's gripper column beside the joints (tao/gripper.h) on the left arm (config: the gripper, 0.10 m,
+// 2 x 0.1 m/s): no command before a measured opening, then a rate-limited ramp to the column in RUN, a column
+// wider than the gripper refused, the last command held when the chunks stop (the watchdog's RUN -> HOLD).
+TEST(CoreCycle, TheGripperColumnIsRateLimitedInRunAndHeldOutOfIt) {
+  Harness h(DefaultParams(TAO_ARM_LEFT));
+  ASSERT_NEAR(h.core.chain.gripper.opening_max, 0.10, 1e-12);
+  ASSERT_NEAR(h.core.chain.gripper.rate_max, 0.2, 1e-12);
+  h.Boot();
+  EXPECT_EQ(h.out.gripper_mode, TAO_GRIPPER_NONE);
+  auto fingers = [](double opening) {
+    return [opening](tao_core_input_t *in) {
+      in->gripper_opening = opening;
+      in->gripper_fresh = 1;
+    };
+  };
+  h.Step(nullptr, 0, fingers(0.02));
+  EXPECT_EQ(h.out.gripper_mode, TAO_GRIPPER_HOLD);
+  EXPECT_EQ(h.out.gripper_cmd, 0.02);
+  const double no_force[6] = {0};
+  tao_core_chunk_t c = HoldChunk(1, h.world.t_us, kHome, no_force, 0.0);
+  for (int k = 0; k < c.num_frames; ++k) c.gripper[k] = 0.08;
+  h.Step(&c, TAO_CMD_ENABLE, fingers(0.02));
+  ASSERT_EQ(h.out.mode, TAO_MODE_RUN);
+  EXPECT_EQ(h.out.gripper_mode, TAO_GRIPPER_FOLLOW);
+  double prev = h.out.gripper_cmd;
+  for (int k = 0; k < 400; ++k) {
+    h.Step(nullptr, TAO_CMD_ENABLE);
+    EXPECT_LE(h.out.gripper_cmd - prev, 0.2 * kDt + 1e-15) << k;
+    prev = h.out.gripper_cmd;
+  }
+  EXPECT_EQ(h.out.gripper_cmd, 0.08);  // 60 mm at 0.2 m/s: 300 cycles
+  tao_core_chunk_t wide = HoldChunk(2, h.world.t_us, kHome, no_force, 0.0);
+  for (int k = 0; k < wide.num_frames; ++k) wide.gripper[k] = 0.12;  // the form allows it, this gripper not
+  h.Step(&wide, TAO_CMD_ENABLE);
+  EXPECT_TRUE(h.out.faults & TAO_FAULT_CHUNK_INVALID);
+  EXPECT_EQ(h.out.tel.chunk_seq, 1);
+  int k = 0;
+  while (h.out.mode == TAO_MODE_RUN && k++ < 5000) h.Step(nullptr, TAO_CMD_ENABLE);
+  ASSERT_EQ(h.out.mode, TAO_MODE_HOLD) << "the stale-chunk watchdog";
+  for (int i = 0; i < 100; ++i) {
+    h.Step(nullptr, TAO_CMD_ENABLE);
+    EXPECT_EQ(h.out.gripper_mode, TAO_GRIPPER_HOLD);
+    EXPECT_EQ(h.out.gripper_cmd, 0.08);
+  }
+}
+
 // Random chunks (sizes, times, seq, values, NaN/Inf, huge numbers) every cycle: whatever is accepted or rejected,
 // q_cmd never leaves the limits and the core never crashes (ASan/UBSan build).
 TEST(CoreCycle, RandomGarbageChunksNeverBreakTheLimits) {

@@ -21,6 +21,7 @@ constexpr int kRows = TAO_CHUNK_MAX_FRAMES + 6;  // room for a message with too 
 struct ChunkMsg {
   double q[kRows][TAO_KIN_NJ];
   double w[kRows][6];
+  double g[kRows];
   double *qrows[kRows];
   double *wrows[kRows];
   tao_chunk_t m{};
@@ -28,6 +29,7 @@ struct ChunkMsg {
     for (int k = 0; k < kRows; ++k) {
       for (int j = 0; j < TAO_KIN_NJ; ++j) q[k][j] = 0.01 * k + 0.1 * j;
       for (int j = 0; j < 6; ++j) w[k][j] = j == 2 ? -5.0 : 0.0;
+      g[k] = 0.002 * k;  // a closing gripper [m]
       qrows[k] = q[k];
       wrows[k] = w[k];
     }
@@ -41,6 +43,7 @@ struct ChunkMsg {
     m.num_joints = TAO_KIN_NJ;
     m.q_target = qrows;
     m.wrench_d = wrows;
+    m.gripper = g;
     m.p_contact = 0.7;
     m.model_id = const_cast<char *>("test");
   }
@@ -76,6 +79,8 @@ TEST(IoChunk, AValidChunkIsTheCoresChunkFieldForField) {
   EXPECT_EQ(k.p_contact, 0.7);
   EXPECT_EQ(std::memcmp(k.q_target[3], c.q[3], sizeof c.q[3]), 0);
   EXPECT_EQ(std::memcmp(k.wrench_d[9], c.w[9], sizeof c.w[9]), 0);
+  EXPECT_EQ(std::memcmp(k.gripper, c.g, sizeof(double) * kFrames), 0);
+  EXPECT_EQ(k.gripper[kFrames], 0.0) << "the column beyond K is zero";
   EXPECT_EQ(k.q_target[kFrames][0], 0.0) << "frames beyond K are zero";
   EXPECT_EQ(h.last_seq, 1);
 }
@@ -94,11 +99,12 @@ TEST(IoChunk, TheRecordEncodesTheChunkAsReceived) {
 TEST(IoChunk, NanOrInfAnywhereIsRejectedAsNonFinite) {
   const double bad[] = {std::nan(""), std::numeric_limits<double>::infinity()};
   for (double b : bad) {
-    for (int where = 0; where < 3; ++where) {
+    for (int where = 0; where < 4; ++where) {
       ChunkMsg c;
       if (where == 0) c.q[kFrames - 1][6] = b;
       if (where == 1) c.w[0][5] = b;
       if (where == 2) c.m.p_contact = b;
+      if (where == 3) c.g[kFrames - 1] = b;
       io_chunk_history_t h;
       io_chunk_history_init(&h);
       io_chunk_t out;

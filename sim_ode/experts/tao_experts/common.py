@@ -230,6 +230,7 @@ class Segment:
     gate: bool
     label: str = ""
     path: Callable[[float], np.ndarray] | None = None  # s -> tool centre [m]; None: minimum-jerk line p0 -> p1
+    gripper: float = 0.0  # gripper opening target over the segment [m] (a step: the firmware's rate limit ramps it)
 
     @property
     def t1(self) -> float:
@@ -243,6 +244,7 @@ class Plan:
         self.segments: list[Segment] = []
         self._p, self._R = np.array(p, dtype=float), np.array(R, dtype=float)  # where the plan ends so far
         self._w = np.zeros(6)
+        self._g = 0.0  # gripper opening target [m] (0: closed; tools without a gripper ignore it)
         self.done = False  # no more segments will come: the plan holds its end
 
     @property
@@ -258,26 +260,34 @@ class Plan:
         return self._w.copy()
 
     def move(self, p1, duration: float, R1=None, wrench: Wrench | None = None, gate: bool = False, label: str = "",
-             path: Callable[[float], np.ndarray] | None = None) -> Segment:
-        """Append a segment from the plan's end pose to (p1, R1) over `duration` [s]; wrench default: hold the
-        last one. `path` overrides the straight minimum-jerk line (it must start at the end pose)."""
+             path: Callable[[float], np.ndarray] | None = None, gripper: float | None = None) -> Segment:
+        """Append a segment from the plan's end pose to (p1, R1) over `duration` [s]; wrench and gripper opening
+        default: hold the last ones. `path` overrides the straight minimum-jerk line (it must start at the end
+        pose)."""
         p1 = np.array(p1, dtype=float)
         R1 = self._R if R1 is None else np.array(R1, dtype=float)
         wrench = wrench if wrench is not None else constant(self._w)
-        seg = Segment(self.end, max(duration, 1e-3), self._p, p1, self._R, R1, wrench, gate, label, path)
+        self._g = self._g if gripper is None else float(gripper)
+        seg = Segment(self.end, max(duration, 1e-3), self._p, p1, self._R, R1, wrench, gate, label, path, self._g)
         self.segments.append(seg)
         self._p, self._R = (path(1.0) if path else p1), R1
         self._w = np.asarray(wrench(seg.duration, 1.0), dtype=float)
         return seg
 
-    def hold(self, duration: float, wrench: Wrench | None = None, gate: bool = False, label: str = "") -> Segment:
-        return self.move(self._p, duration, None, wrench, gate, label)
+    def hold(self, duration: float, wrench: Wrench | None = None, gate: bool = False, label: str = "",
+             gripper: float | None = None) -> Segment:
+        return self.move(self._p, duration, None, wrench, gate, label, gripper=gripper)
 
     def segment(self, t: float) -> Segment | None:
         for seg in self.segments:
             if t < seg.t1:
                 return seg if t >= seg.t0 else None
         return None
+
+    def gripper_at(self, t: float) -> float:
+        """The gripper opening target at time t [m] (past the end: the last one)."""
+        seg = self.segment(t)
+        return seg.gripper if seg is not None else self._g
 
     def sample(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, bool]:
         """(tool centre [m], orientation, desired wrench (6,), gate) at time t; past the end: the end, held."""
@@ -353,6 +363,7 @@ class Expert(Policy):
         ts = t + np.arange(self.num_frames) * FRAME_PERIOD_US * 1e-6
         q = np.zeros((self.num_frames, 7))
         w = np.zeros((self.num_frames, 6))
+        g = np.array([self.plan_.gripper_at(tk) for tk in ts])
         q_prev = self.ikin.q_last
         for k, tk in enumerate(ts):
             p, R, wk, _ = self.plan_.sample(tk)
@@ -363,7 +374,7 @@ class Expert(Policy):
         self.ikin.q_last = q[min(self.num_frames - 1, int(round(CHUNK_PERIOD_S / (FRAME_PERIOD_US * 1e-6))))]
         # The gate holds for the whole chunk: decide it at the middle of its execution window.
         gate = self.plan_.sample(t + CHUNK_LATENCY_S + 0.5 * CHUNK_PERIOD_S)[3]
-        return Prediction(q_target=q, wrench_d=w, p_contact=1.0 if gate else 0.0)
+        return Prediction(q_target=q, wrench_d=w, p_contact=1.0 if gate else 0.0, gripper=g)
 
 
 def main(expert_cls, argv=None) -> int:

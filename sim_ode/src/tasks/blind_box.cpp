@@ -15,9 +15,9 @@
 // touches anything but a bin without being held, rests outside the bins, or falls below fall_z ("dropped"); at the
 // duration limit a can that never reached a bin ("not_sorted"). Criterion: the fraction of cans resting in the bin
 // for their mass [-], threshold 1. c_t: the robot (its fingers) touches a can.
-// OOD (flickering light) is a camera-side perturbation: light_flicker_hz / light_flicker_depth are declared here
-// (the scene's [[task.ood]] sets them) and change nothing in the physics; the renderer's lights (issue 14) read
-// them once they exist (sim_ode/README.md "Blind box").
+// OOD (flickering light) is a camera-side perturbation: the scene's [[task.ood]] sets its key light's flicker
+// ([[light]] flicker_hz, flicker_depth; the renderer's lights.hpp), nothing of the physics (sim_ode/README.md
+// "Blind box").
 #include <cmath>
 #include <sstream>
 
@@ -38,8 +38,6 @@ struct BlindBoxParams {
   double rest_speed = 0.02;   // [m/s]
   double rest_s = 0.3;        // [s]
   double fall_z = 0.0;        // a can below this (world z) fell off the table [m]
-  double light_flicker_hz = 0.0;     // OOD, camera side: the lights' flicker frequency [Hz] (0 = steady)
-  double light_flicker_depth = 0.0;  // OOD, camera side: its depth [-]
 };
 
 class BlindBoxTask final : public Task {
@@ -64,8 +62,6 @@ class BlindBoxTask final : public Task {
     r.number("rest_speed", &p_.rest_speed, 1e-4, 1.0);
     r.number("rest_s", &p_.rest_s, 0.0, 10.0);
     r.number("fall_z", &p_.fall_z, -10.0, 10.0);
-    r.number("light_flicker_hz", &p_.light_flicker_hz, 0.0, 1000.0);
-    r.number("light_flicker_depth", &p_.light_flicker_depth, 0.0, 1.0);
     if (!r.done()) return false;
     if (!(p_.mass_full > p_.mass_empty)) {
       if (err) *err = "task.params.mass_full: must be heavier than mass_empty (the cans are sorted by it)";

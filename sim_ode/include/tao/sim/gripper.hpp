@@ -45,7 +45,6 @@ enum class GripperMode { kDisabled = 0, kPosition = 1, kHold = 2 };
 
 class Gripper {
  public:
-  ~Gripper() { release(); }
   // The model's fingers (none: every call is a no-op and present() is false).
   void init(Model* model, dWorldID world, const GripperParams& p);
   bool present() const { return model_ != nullptr && model_->num_fingers() > 0; }
@@ -77,7 +76,7 @@ class Gripper {
   GripperMode mode_ = GripperMode::kHold;
   double opening_sp_ = 0.0;
   int grasped_ = -1;
-  dJointID weld_ = nullptr;
+  dJointID weld_ = nullptr;  // the grasp constraint; the world owns it (dWorldDestroy frees it with the Sim's)
   dJointFeedback weld_fb_{};
   Eigen::Vector3d housing_p0_ = Eigen::Vector3d::Zero();  // the housing body's CoM before the last step [m]
 };
