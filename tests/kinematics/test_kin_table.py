@@ -61,7 +61,8 @@ def test_table_equals_the_urdf_read_by_pinocchio(arm, tool):
     # bodies on joints of their own below joint 7 (a gripper's fingers, at q = 0).
     j7 = model.getJointId(arm_joint_names(model, a)[6])
     fingers = [j for j in range(1, model.njoints) if model.parents[j] == j7]
-    M = model.inertias[j7].matrix() - _bare_model(a).inertias[j7].matrix()
+    bare = _bare_model(a)  # joint 7 by name: the other arm's fingers come first in the tooled model's numbering
+    M = model.inertias[j7].matrix() - bare.inertias[bare.getJointId(model.names[j7])].matrix()
     for j in fingers:
         M = M + model.jointPlacements[j].act(model.inertias[j]).matrix()
     m, com, Ic = _body(M)
