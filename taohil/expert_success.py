@@ -2,7 +2,7 @@
 tools/hil_run.py), each in its own network namespace, the emulator's outcome of every one counted (failed
 episodes are listed, never dropped). Front end: tools/expert_success.py.
 
-    tools/expert_success.py --tasks pump wipe --seeds 20            in-domain, seeds 0..19
+    tools/expert_success.py --tasks pump wipe blind_box --seeds 20  in-domain, seeds 0..19
     tools/expert_success.py --tasks wipe --variant ood --first-seed 100 --seeds 10
 """
 from __future__ import annotations
@@ -64,7 +64,7 @@ def report(rows: list[dict]) -> str:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
                                  formatter_class=argparse.RawDescriptionHelpFormatter, epilog=__doc__)
-    ap.add_argument("--tasks", nargs="+", default=["pump", "wipe"])
+    ap.add_argument("--tasks", nargs="+", default=["pump", "wipe", "blind_box"])
     ap.add_argument("--variant", choices=["id", "ood", "nominal"], default="id")
     ap.add_argument("--seeds", type=int, default=20, help="episodes per task")
     ap.add_argument("--first-seed", type=int, default=0)

@@ -58,15 +58,19 @@ TEST(CanMsg, JointCommandRoundTripsAtTheRangeEndsAndClampsBeyond) {
 TEST(CanMsg, GripperCommandAndStateRoundTripAtTheRangeEndsAndClampBeyond) {
   Bus b;
   constexpr double kOpenStep = 1e-5, kGripForceStep = 1e-2;
+  auto decoded = [&b](const canfd_frame &f, int index) {  // accepted, as that message
+    tao_can_msg_t m{};
+    EXPECT_EQ(tao_can_decode(&b.rx, &f, &m), TAO_E2E_OK);
+    EXPECT_EQ(m.index, index);
+    return m;
+  };
   for (double opening : {0.0, 0.1, 0.12, 0.03456}) {
     tao_can_gripper_cmd_t cmd{0x10, TAO_CAN_GRIP_POSITION, opening};
     canfd_frame f{};
     ASSERT_EQ(tao_can_encode_gripper_cmd(&b.tx, &cmd, &f), TAO_CAN_MSG_OK);
     EXPECT_EQ(f.can_id, G1_ARM_GRIPPER_CMD_FRAME_ID);
     EXPECT_EQ(f.len, G1_ARM_GRIPPER_CMD_LENGTH);
-    tao_can_msg_t m{};
-    ASSERT_EQ(tao_can_decode(&b.rx, &f, &m), TAO_E2E_OK);
-    ASSERT_EQ(m.index, TAO_CAN_IDX_GRIPPER_CMD);
+    const tao_can_msg_t m = decoded(f, TAO_CAN_IDX_GRIPPER_CMD);
     EXPECT_EQ(m.u.gripper_cmd.cycle, 0x10);
     EXPECT_EQ(m.u.gripper_cmd.mode, TAO_CAN_GRIP_POSITION);
     EXPECT_NEAR(m.u.gripper_cmd.opening_m, opening, half_step(kOpenStep));
@@ -76,9 +80,7 @@ TEST(CanMsg, GripperCommandAndStateRoundTripAtTheRangeEndsAndClampBeyond) {
     canfd_frame f{};
     ASSERT_EQ(tao_can_encode_gripper_state(&b.tx, &st, &f), TAO_CAN_MSG_OK);
     EXPECT_EQ(f.len, G1_ARM_GRIPPER_STATE_LENGTH);
-    tao_can_msg_t m{};
-    ASSERT_EQ(tao_can_decode(&b.rx, &f, &m), TAO_E2E_OK);
-    ASSERT_EQ(m.index, TAO_CAN_IDX_GRIPPER_STATE);
+    const tao_can_msg_t m = decoded(f, TAO_CAN_IDX_GRIPPER_STATE);
     EXPECT_EQ(m.node, TAO_CAN_NODE_ROBOT);
     EXPECT_EQ(m.u.gripper_state.cycle, 200);
     EXPECT_EQ(m.u.gripper_state.status, TAO_CAN_GRIP_VALID | TAO_CAN_GRIP_OBJECT);
@@ -89,13 +91,10 @@ TEST(CanMsg, GripperCommandAndStateRoundTripAtTheRangeEndsAndClampBeyond) {
   tao_can_gripper_cmd_t cmd{0, TAO_CAN_GRIP_POSITION, -0.001};
   canfd_frame f{};
   ASSERT_EQ(tao_can_encode_gripper_cmd(&b.tx, &cmd, &f), TAO_CAN_MSG_CLAMPED);
-  tao_can_msg_t m{};
-  ASSERT_EQ(tao_can_decode(&b.rx, &f, &m), TAO_E2E_OK);
-  EXPECT_EQ(m.u.gripper_cmd.opening_m, 0.0);
+  EXPECT_EQ(decoded(f, TAO_CAN_IDX_GRIPPER_CMD).u.gripper_cmd.opening_m, 0.0);
   cmd.opening_m = 80.0;
   ASSERT_EQ(tao_can_encode_gripper_cmd(&b.tx, &cmd, &f), TAO_CAN_MSG_CLAMPED);
-  ASSERT_EQ(tao_can_decode(&b.rx, &f, &m), TAO_E2E_OK);
-  EXPECT_NEAR(m.u.gripper_cmd.opening_m, 0.12, half_step(kOpenStep));
+  EXPECT_NEAR(decoded(f, TAO_CAN_IDX_GRIPPER_CMD).u.gripper_cmd.opening_m, 0.12, half_step(kOpenStep));
   canfd_frame before = f;
   cmd.opening_m = NAN;
   EXPECT_EQ(tao_can_encode_gripper_cmd(&b.tx, &cmd, &f), TAO_CAN_MSG_EINVAL);

@@ -310,22 +310,24 @@ bool load_scene_text(const std::string& text, const std::string& path, SceneSpec
     rb.T_world_base = pose_from_xyz_rpy(xyz, rpy);
     if (rb.urdf.empty()) r.error("robot.urdf", "missing");
   }
+  // What the arm's servos and the gripper's finger drive share: the position gain [1/s], the scales of the URDF's
+  // effort and velocity limits, the dry friction when disabled.
+  auto drive = [&r](const toml::table& t, const char* w, double* kp, double* effort, double* velocity, double* coulomb) {
+    r.num(t, w, "kp", kp, 0.0, 1e4);
+    r.num(t, w, "effort_scale", effort, 0.0, 10.0);
+    r.num(t, w, "velocity_scale", velocity, 0.0, 10.0);
+    r.num(t, w, "coulomb", coulomb, 0.0, 1e3);
+  };
   if (const toml::table* t = r.table(root, "", "servo")) {
     r.keys(*t, "servo", {"kp", "effort_scale", "velocity_scale", "coulomb", "viscous", "latency_cycles"});
-    r.num(*t, "servo", "kp", &sc.servo.kp, 0.0, 1e4);
-    r.num(*t, "servo", "effort_scale", &sc.servo.effort_scale, 0.0, 10.0);
-    r.num(*t, "servo", "velocity_scale", &sc.servo.velocity_scale, 0.0, 10.0);
-    r.num(*t, "servo", "coulomb", &sc.servo.coulomb, 0.0, 1e3);
+    drive(*t, "servo", &sc.servo.kp, &sc.servo.effort_scale, &sc.servo.velocity_scale, &sc.servo.coulomb);
     r.num(*t, "servo", "viscous", &sc.servo.viscous, 0.0, 1e3);
     r.integer(*t, "servo", "latency_cycles", &sc.servo.latency_cycles, 0, 1000);
   }
   if (const toml::table* t = r.table(root, "", "gripper")) {
     r.keys(*t, "gripper", {"kp", "effort_scale", "velocity_scale", "coulomb", "opening0", "grasp_force",
                            "release_force"});
-    r.num(*t, "gripper", "kp", &sc.gripper.kp, 0.0, 1e4);
-    r.num(*t, "gripper", "effort_scale", &sc.gripper.effort_scale, 0.0, 10.0);
-    r.num(*t, "gripper", "velocity_scale", &sc.gripper.velocity_scale, 0.0, 10.0);
-    r.num(*t, "gripper", "coulomb", &sc.gripper.coulomb, 0.0, 1e3);
+    drive(*t, "gripper", &sc.gripper.kp, &sc.gripper.effort_scale, &sc.gripper.velocity_scale, &sc.gripper.coulomb);
     r.num(*t, "gripper", "opening0", &sc.gripper.opening0, 0.0, 1.0);
     r.num(*t, "gripper", "grasp_force", &sc.gripper.grasp_force, 0.0, 1e3);
     r.num(*t, "gripper", "release_force", &sc.gripper.release_force, 0.0, 1e3);
