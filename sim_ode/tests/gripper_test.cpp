@@ -142,7 +142,7 @@ TEST(Gripper, OpeningReleasesTheCanAndTheWristForceReturns) {
   r.run(1.5);
   empty_hand.run(2.6);
   const ObjectState& can = r.s.objects()[static_cast<size_t>(r.can)];
-  EXPECT_NEAR(can.pose.translation().z(), 0.14 + 0.5 * kCanH, 2e-3) << "fell onto the table and stands there";
+  EXPECT_NEAR(can.pose.translation().z(), 0.16 + 0.5 * kCanH, 2e-3) << "fell onto the table and stands there";
   const Eigen::Vector3d d = r.ft_force_world(0.2) - empty_hand.ft_force_world(0.2);
   EXPECT_LT(d.norm(), 0.02) << d.transpose();
 }

@@ -41,6 +41,7 @@ class TestBlindBox(TaskSuite):
         for seed in self.SEEDS:
             r = self.run(task_tmp, seed)
             truths = {t.cycle: t for t in r.truths()}
+            z0 = r.object(r.truths()[0], "can").p_world[2]  # standing on the table
             held = []
             for s in states(r):
                 t = truths.get(s.cycle)
@@ -48,7 +49,7 @@ class TestBlindBox(TaskSuite):
                     continue
                 can = r.object(t, "can")
                 assert abs(s.gripper_opening - t.gripper_opening) < 2e-3  # 100 Hz feedback, <= 10 ms old
-                if can.grasped and np.linalg.norm(can.v_world) < 2e-3 and can.p_world[2] > 0.23:
+                if can.grasped and np.linalg.norm(can.v_world) < 2e-3 and can.p_world[2] > z0 + 0.05:  # lifted
                     held.append((-s.wrench_ext[2], can.mass))
             assert len(held) >= 10, f"seed {seed}: the can hung still in the grasp for {len(held)} states"
             f, m = np.mean([h[0] for h in held]), held[0][1]

@@ -14,7 +14,8 @@ Plan (from the first truth: the can's and the bins' poses and sizes), all times 
            force -F_ext,z [N] over the states of the hold (from 0.3 s after the lift) against the midpoint of the
            two nominal weights (0.5 (m_empty + m_full) g = 2.2 N; full 3.5-4.3 N, empty 0.44-0.54 N in the ID
            range). The truth's can_full is only logged beside it (they must agree: the tests check it)
-  transfer at that height over the chosen bin, lower the can to 1-2 cm above the bin's floor, open, rise
+  transfer at that height over the chosen bin, lower the can to 2.5-3.5 cm above the bin's floor (never onto it: position
+           control would press the held can into it), open, rise
 Position control throughout (p_contact 0, F_d 0): the arm carries the can, it does not press on anything.
 Everything that varies (speed, aim error, opening, grasp depth, lift, release height, yaw) is drawn from --seed
 in that order.
@@ -56,7 +57,7 @@ class BlindBoxExpert(Expert):
         self.opening = rng.uniform(0.085, 0.095)                         # opened to [m] (the can: 66 mm)
         depth = rng.uniform(0.03, 0.04)                                  # grasp centre below the can's top [m]
         lift = rng.uniform(0.10, 0.12)                                   # the can's bottom over the table [m]
-        self.release_above = rng.uniform(0.01, 0.02)                     # its bottom over the bin's floor [m]
+        self.release_above = rng.uniform(0.025, 0.035)                   # its bottom over the bin's floor [m]
         yaw = rng.uniform(-0.15, 0.15)                                   # the fingers' turn about the vertical
         self.speed = speed
         self.R = rot_z(yaw) @ R0
