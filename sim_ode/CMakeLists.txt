@@ -13,6 +13,7 @@ add_library(tao_sim_core STATIC
   src/model.cpp
   src/contact.cpp
   src/servo.cpp
+  src/gripper.cpp
   src/ft_sensor.cpp
   src/scene.cpp
   src/sim.cpp
@@ -22,7 +23,8 @@ add_library(tao_sim_core STATIC
   src/tasks/wipe.cpp
   src/tasks/cucumber.cpp
   src/tasks/peel.cpp
-  src/tasks/cut.cpp)
+  src/tasks/cut.cpp
+  src/tasks/blind_box.cpp)
 target_include_directories(tao_sim_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_include_directories(tao_sim_core SYSTEM PRIVATE ${TAO_URDFDOM_INCLUDE})
 # dDOUBLE explicitly: the package's pkg-config carries no flag, its precision.h defaults to double.
@@ -53,7 +55,7 @@ tao_warnings(tao_render)
 
 set(TAO_SIM_SCENES ${CMAKE_CURRENT_SOURCE_DIR}/scenes)
 
-foreach(t physics robot scene ft_sensor ft_model task variant wipe cucumber)
+foreach(t physics robot scene ft_sensor ft_model task variant wipe cucumber gripper)
   tao_add_gtest(tao_sim_${t}_test tests/${t}_test.cpp)
   target_link_libraries(tao_sim_${t}_test PRIVATE tao_sim_core)
   target_compile_definitions(tao_sim_${t}_test PRIVATE TAO_SOURCE_DIR="${CMAKE_SOURCE_DIR}")

@@ -2,7 +2,7 @@
 tools/hil_run.py), each in its own network namespace, the emulator's outcome of every one counted (failed
 episodes are listed, never dropped). Front end: tools/expert_success.py.
 
-    tools/expert_success.py --tasks pump wipe peel cut --seeds 20   in-domain, seeds 0..19
+    tools/expert_success.py --tasks pump wipe peel cut blind_box --seeds 20   in-domain, seeds 0..19
     tools/expert_success.py --tasks wipe --variant ood --first-seed 100 --seeds 10
 """
 from __future__ import annotations

@@ -20,6 +20,8 @@ static int can_reencode(const tao_can_msg_t *m, struct canfd_frame *f) {
     case TAO_CAN_IDX_JOINT_CMD: return tao_can_encode_joint_cmd(&tx, &m->u.joint_cmd, f);
     case TAO_CAN_IDX_JOINT_STATE: return tao_can_encode_joint_state(&tx, &m->u.joint_state, f);
     case TAO_CAN_IDX_WRENCH: return tao_can_encode_wrench(&tx, &m->u.wrench, f);
+    case TAO_CAN_IDX_GRIPPER_CMD: return tao_can_encode_gripper_cmd(&tx, &m->u.gripper_cmd, f);
+    case TAO_CAN_IDX_GRIPPER_STATE: return tao_can_encode_gripper_state(&tx, &m->u.gripper_state, f);
     case TAO_CAN_IDX_ESTOP_FW:
     case TAO_CAN_IDX_ESTOP_ROBOT: return tao_can_encode_estop(&tx, m->node, &m->u.estop, f);
     case TAO_CAN_IDX_FAULT_FW:

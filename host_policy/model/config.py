@@ -124,7 +124,7 @@ def tiny_config(variant: Fusion = Fusion.FFILM, **kw) -> PolicyConfig:
     """A few-thousand-parameter network for fast equivalence tests: every code path, minimal sizes."""
     base = dict(variant=variant, n_cams=2, img_h=16, img_w=8, conv1_ch=4, conv1_k=2, conv2_ch=6, conv2_k=2,
                 conv3_k=2, vocab=32, text_len=3, d_model=16, n_heads=2, d_ff=24, backbone_layers=1, dit_layers=2,
-                chunk_k=5, act_dim=7, state_dim=5, hist_h=12, hist_ch=5, hist_k=3, flow_steps=3, n_experts=3,
+                chunk_k=5, act_dim=8, state_dim=5, hist_h=12, hist_ch=5, hist_k=3, flow_steps=3, n_experts=3,
                 top_k=2)
     base.update(kw)
     return PolicyConfig(**base)

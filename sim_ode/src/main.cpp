@@ -140,6 +140,9 @@ struct Publisher {
       o[i].cut_depth = objs[i].cut_depth;
       o[i].cut_area = objs[i].cut_area;
       o[i].cut_position = objs[i].cut_position;
+      o[i].can_full = static_cast<int8_t>(objs[i].can_full);
+      o[i].in_bin = objs[i].in_bin;
+      o[i].grasped = objs[i].grasped;
     }
     tao_sim_truth_t m{};
     m.utime = static_cast<int64_t>(s.time_s() * 1e6 + 0.5);
@@ -159,6 +162,9 @@ struct Publisher {
     m.missed_cycles = s.missed_cycles();
     m.task_contact = s.task() && s.task()->contact();
     m.task_value = s.task() ? s.task()->outcome().value : 0.0;
+    m.gripper_opening = s.gripper().present() ? s.gripper().opening() : 0.0;
+    m.gripper_force = s.gripper().present() ? s.gripper().force() : 0.0;
+    m.grasped_object = s.gripper().grasped();
     m.num_objects = static_cast<int32_t>(o.size());
     m.objects = o.data();
     tao_sim_truth_t_publish(lcm, "TAO_SIM_TRUTH", &m);

@@ -252,8 +252,8 @@ bool load_scene_text(const std::string& text, const std::string& path, SceneSpec
   SceneSpec sc;
   sc.path = path;
   const fs::path base = fs::path(path).parent_path();
-  r.keys(root, "", {"scene", "physics", "robot", "servo", "ft_sensor", "material", "material_pair", "object",
-                    "perturbation", "task", "episode", "render", "light"});
+  r.keys(root, "", {"scene", "physics", "robot", "servo", "gripper", "ft_sensor", "material", "material_pair",
+                    "object", "perturbation", "task", "episode", "render", "light"});
   if (const toml::table* t = r.table(root, "", "scene")) {
     r.keys(*t, "scene", {"name"});
     r.str(*t, "scene", "name", &sc.name);
@@ -310,14 +310,29 @@ bool load_scene_text(const std::string& text, const std::string& path, SceneSpec
     rb.T_world_base = pose_from_xyz_rpy(xyz, rpy);
     if (rb.urdf.empty()) r.error("robot.urdf", "missing");
   }
+  // What the arm's servos and the gripper's finger drive share: the position gain [1/s], the scales of the URDF's
+  // effort and velocity limits, the dry friction when disabled.
+  auto drive = [&r](const toml::table& t, const char* w, double* kp, double* effort, double* velocity, double* coulomb) {
+    r.num(t, w, "kp", kp, 0.0, 1e4);
+    r.num(t, w, "effort_scale", effort, 0.0, 10.0);
+    r.num(t, w, "velocity_scale", velocity, 0.0, 10.0);
+    r.num(t, w, "coulomb", coulomb, 0.0, 1e3);
+  };
   if (const toml::table* t = r.table(root, "", "servo")) {
     r.keys(*t, "servo", {"kp", "effort_scale", "velocity_scale", "coulomb", "viscous", "latency_cycles"});
-    r.num(*t, "servo", "kp", &sc.servo.kp, 0.0, 1e4);
-    r.num(*t, "servo", "effort_scale", &sc.servo.effort_scale, 0.0, 10.0);
-    r.num(*t, "servo", "velocity_scale", &sc.servo.velocity_scale, 0.0, 10.0);
-    r.num(*t, "servo", "coulomb", &sc.servo.coulomb, 0.0, 1e3);
+    drive(*t, "servo", &sc.servo.kp, &sc.servo.effort_scale, &sc.servo.velocity_scale, &sc.servo.coulomb);
     r.num(*t, "servo", "viscous", &sc.servo.viscous, 0.0, 1e3);
     r.integer(*t, "servo", "latency_cycles", &sc.servo.latency_cycles, 0, 1000);
+  }
+  if (const toml::table* t = r.table(root, "", "gripper")) {
+    r.keys(*t, "gripper", {"kp", "effort_scale", "velocity_scale", "coulomb", "opening0", "grasp_force",
+                           "release_force"});
+    drive(*t, "gripper", &sc.gripper.kp, &sc.gripper.effort_scale, &sc.gripper.velocity_scale, &sc.gripper.coulomb);
+    r.num(*t, "gripper", "opening0", &sc.gripper.opening0, 0.0, 1.0);
+    r.num(*t, "gripper", "grasp_force", &sc.gripper.grasp_force, 0.0, 1e3);
+    r.num(*t, "gripper", "release_force", &sc.gripper.release_force, 0.0, 1e3);
+    if (sc.gripper.release_force > sc.gripper.grasp_force)
+      r.error("gripper.release_force", "must not exceed gripper.grasp_force (the grasp would release as it engages)");
   }
   if (const toml::table* t = r.table(root, "", "ft_sensor")) {
     r.keys(*t, "ft_sensor", {"bias", "noise_sigma", "drift_sigma", "resolution", "range"});
@@ -366,7 +381,7 @@ bool load_scene_text(const std::string& text, const std::string& path, SceneSpec
                   "spring_k", "spring_c", "preload", "travel_max", "dispense_travel", "force_limit"});
     r.vec3(t, w, "colour", &o.colour, 0.0, 1.0);
     r.str(t, w, "name", &o.name);
-    static const char* const kKinds[] = {"box", "sphere", "cylinder", "plane", "pump", "cucumber"};  // ObjectKind's order
+    static const char* const kKinds[] = {"box", "sphere", "cylinder", "plane", "pump", "cucumber", "can", "bin"};  // ObjectKind's order
     int kind = static_cast<int>(o.kind);
     r.choice(t, w, "kind", kKinds, &kind);
     o.kind = static_cast<ObjectKind>(kind);
@@ -387,7 +402,8 @@ bool load_scene_text(const std::string& text, const std::string& path, SceneSpec
     if (o.name.empty()) r.error(w + ".name", "missing");
     if (o.kind != ObjectKind::kPlane && o.kind != ObjectKind::kPump && o.size.minCoeff() <= 0 &&
         !(o.kind == ObjectKind::kSphere && o.size.x() > 0) &&
-        !((o.kind == ObjectKind::kCylinder || o.kind == ObjectKind::kCucumber) && o.size.x() > 0 && o.size.y() > 0))
+        !((o.kind == ObjectKind::kCylinder || o.kind == ObjectKind::kCucumber || o.kind == ObjectKind::kCan) &&
+          o.size.x() > 0 && o.size.y() > 0))
       r.error(w + ".size", "must be positive");
     if (!o.fixed && o.mass <= 0) r.error(w + ".mass", "a free object needs a positive mass");
     if (o.kind == ObjectKind::kPump && p.dispense_travel > p.travel_max)
@@ -462,6 +478,10 @@ bool load_scene_text(const std::string& text, const std::string& path, SceneSpec
       else if (++cucumbers > 1) r.error("object[" + std::to_string(i) + "].kind", "the " + sc.task.name + " task runs one cucumber");
     }
   if (knife_or_peeler && cucumbers == 0) r.error("task.name", "the " + sc.task.name + " task needs an object of kind \"cucumber\"");
+  // Cans and bins are blind_box's objects (the task builds them with its masses and walls).
+  for (size_t i = 0; i < sc.objects.size(); ++i)
+    if ((sc.objects[i].kind == ObjectKind::kCan || sc.objects[i].kind == ObjectKind::kBin) && sc.task.name != "blind_box")
+      r.error("object[" + std::to_string(i) + "].kind", "cans and bins need [task] name = \"blind_box\"");
   read_render(root, base, &r, &sc.render);
   if (const toml::table* t = r.table(root, "", "episode")) {
     r.keys(*t, "episode", {"duration_s", "end_on_outcome", "cmd_timeout_cycles", "lockstep_timeout_s"});

@@ -77,6 +77,9 @@ static void take_frame(io_bus_t *b, const struct canfd_frame *f, uint64_t t_ns) 
     b->sync_new = b->have_sync = 1;
     b->sync_count++;
     b->sync_rx_ns = (int64_t)t_ns;
+  } else if (m.index == TAO_CAN_IDX_GRIPPER_STATE) {
+    b->gs = m.u.gripper_state;
+    b->gs_new = 1;
   } else {
     (void)take_report(b, &m);
   }
@@ -137,6 +140,13 @@ static void take_lockstep(io_bus_t *b, const struct canfd_frame *f, int want_syn
     }
     b->wr = m.u.wrench;
     b->wr_new = b->have_wr = 1;
+  } else if (m.index == TAO_CAN_IDX_GRIPPER_STATE) {
+    if (!want_sync && m.u.gripper_state.cycle != k) { /* like the joint state: before the SYNC, or the period's */
+      b->frames_stale++;
+      return;
+    }
+    b->gs = m.u.gripper_state;
+    b->gs_new = 1;
   } else {
     (void)take_report(b, &m);
   }
@@ -189,6 +199,7 @@ uint32_t io_bus_robot_bits(const io_bus_t *b) {
   return r;
 }
 
+/* An encoded frame (rc of its encoder) onto the bus; a refused or unsent frame is counted. */
 static int send_frame(io_bus_t *b, int rc, const struct canfd_frame *f) {
   if (rc < 0 || tao_can_send(&b->bus, f) != TAO_CAN_OK) {
     b->tx_fail++;
@@ -222,4 +233,10 @@ int io_bus_send_cmd(io_bus_t *b, uint32_t cycle, uint8_t mode, const double q_cm
   memcpy(c.q_cmd_rad, q_cmd_rad, sizeof c.q_cmd_rad);
   struct canfd_frame f;
   return send_frame(b, tao_can_encode_joint_cmd(&b->tx, &c, &f), &f);
+}
+
+int io_bus_send_gripper(io_bus_t *b, uint32_t cycle, uint8_t mode, double opening_m) {
+  const tao_can_gripper_cmd_t c = {(uint8_t)(cycle & 0xffu), mode, opening_m};
+  struct canfd_frame f;
+  return send_frame(b, tao_can_encode_gripper_cmd(&b->tx, &c, &f), &f);
 }

@@ -15,6 +15,11 @@ void fw_gains_to_core(const io_gains_t *g, tao_core_gains_t *out) {
   out->ramp_time = g->ramp_s;
 }
 
+/* The gripper's CMD mode on the bus for the core's gripper stream: a command once there is one, else hold. */
+static uint8_t fw_gripper_mode(int32_t gripper_mode) {
+  return gripper_mode == TAO_GRIPPER_NONE ? TAO_CAN_GRIP_HOLD : TAO_CAN_GRIP_POSITION;
+}
+
 void fw_input_from_rec(const io_rec_input_t *r, int64_t t_us, const tao_core_chunk_t *chunk,
                        const tao_core_gains_t *gains, tao_core_input_t *in) {
   memset(in, 0, sizeof *in);
@@ -30,6 +35,8 @@ void fw_input_from_rec(const io_rec_input_t *r, int64_t t_us, const tao_core_chu
   in->robot = fw_robot_from_rec(r->joint_status);
   in->chunk = chunk;
   in->gains = gains;
+  in->gripper_opening = r->gripper_opening;
+  in->gripper_fresh = r->gripper_fresh;
 }
 
 /* The bus's newest feedback as the record keeps it: what enters the core this cycle. */
@@ -50,6 +57,10 @@ static void rec_from_bus(const io_bus_t *b, int64_t cycle, int arm, int fresh, u
     r->wrench_raw[3 + j] = b->wr.torque_sensor_Nm[j];
   }
   r->wrench_status = b->wr.status;
+  r->gripper_opening = b->gs.opening_m;
+  r->gripper_force = b->gs.force_N;
+  r->gripper_status = b->gs.status;
+  r->gripper_fresh = (int8_t)(b->gs_new && (b->gs.status & TAO_CAN_GRIP_VALID) != 0);
 }
 
 /* Chunks of arm a that are due at `cycle`: real time delivers the newest on arrival; lockstep sync holds each
@@ -81,6 +92,7 @@ void fw_cycle(fw_t *fw, int64_t cycle, int64_t t_us, const int fresh[IO_NARMS], 
   for (int a = 0; a < fw->opt.narms; ++a) {
     io_rec_input_t rin;
     rec_from_bus(&fw->bus[a], cycle, fw->opt.arms[a], fresh[a], fw_robot_watch(fw, a, cycle), &rin);
+    fw->bus[a].gs_new = 0;
     rin.commands = TAO_CMD_ENABLE;
     int64_t op_seq = 0;
     const uint32_t op = io_lcm_operator_take(fw->lcm, a, &op_seq);
@@ -115,6 +127,9 @@ void fw_cycle(fw_t *fw, int64_t cycle, int64_t t_us, const int fresh[IO_NARMS], 
      * independent and the command carries the cycle of the newest SYNC seen (the state it was computed from). */
     uint32_t cmd_cycle = fw->opt.lockstep ? (uint32_t)cycle : fw->bus[a].sync.cycle;
     fw_send_reports(fw, a, cycle, &rin, out); /* before the command: the robot knows the state it applies it in */
+    /* The gripper at 100 Hz, before the JOINT_CMD that lets the robot step (lockstep: it is in by then). */
+    if (cycle % 10 == 0 && fw->core[a].chain.gripper.opening_max > 0.0)
+      io_bus_send_gripper(&fw->bus[a], cmd_cycle, fw_gripper_mode(out->gripper_mode), out->gripper_cmd);
     io_bus_send_cmd(&fw->bus[a], cmd_cycle, fw_can_mode(out), q_send);
     fw_post_cycle(fw, a, &rin, out, t_us, step_ns, late_ns, delivered, have_gains ? &gains : NULL);
     if (have_gains) fw_post_gains_event(fw, a, &gains, cycle, t_us);

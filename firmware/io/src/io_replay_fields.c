@@ -30,6 +30,7 @@ static const field_t kFields[] = {
     FLD(tel.rezero_active, I32, 1), FLD(tel.T_tool.R, F64, 9), FLD(tel.T_tool.p, F64, 3),
     FLD(tel.gains_result, I32, 1), FLD(tel.gains_seq, I64, 1), FLD(tel.gains_ramp_s, F64, 1),
     FLD(fault_count_ext, U32, TAO_FAULT_COUNT_EXT), FLD(robot, U32, 1), FLD(robot_stopped, I32, 1),
+    FLD(gripper_cmd, F64, 1), FLD(gripper_ref, F64, 1), FLD(gripper_mode, I32, 1), FLD(gripper_limited, I32, 1),
 };
 #undef FLD
 

@@ -31,22 +31,24 @@ static int write_temp_config(const char *text, char *path, size_t n) {
 }
 
 /* The core's output only grows at its end (fields are appended, never inserted or reordered), so the record of an
- * older binary is the leading part of today's output: it is compared over the bytes it recorded. These are the
+ * older binary is the leading part of today's output: it is compared over the bytes it recorded. The input grows
+ * the same way: an older record has no values for the appended fields, which fw_input_from_rec() leaves 0 (no
+ * gripper feedback, so the gripper stream never starts and nothing of it enters the compared bytes). These are the
  * sizes this binary reads; every other size is refused. */
 #define TAO_OUTPUT_SIZE_E8AA67C (offsetof(tao_core_output_t, tel) + offsetof(tao_core_telemetry_t, T_tool))
-_Static_assert(TAO_OUTPUT_SIZE_E8AA67C == 640, "tao_core_output_t changed before tel.T_tool: old records cannot be read");
 #define TAO_OUTPUT_SIZE_A69F2C8 (offsetof(tao_core_output_t, tel) + offsetof(tao_core_telemetry_t, gains_result))
+_Static_assert(TAO_OUTPUT_SIZE_E8AA67C == 640, "tao_core_output_t changed before tel.T_tool: old records cannot be read");
 _Static_assert(TAO_OUTPUT_SIZE_A69F2C8 == 736, "tao_core_output_t changed before tel.gains_result: old records cannot be read");
 static const size_t kOutputSizes[] = {
     TAO_OUTPUT_SIZE_E8AA67C,   /* up to e8aa67c: before tel.T_tool */
-    TAO_OUTPUT_SIZE_A69F2C8,   /* up to a69f2c8: before tel.gains_* (online gain changes) and the robot's faults
-                                * (fault_count_ext, robot, robot_stopped) */
+    TAO_OUTPUT_SIZE_A69F2C8,   /* up to a69f2c8: before tel.gains_* (online gain changes), the robot's faults
+                                * (fault_count_ext, robot, robot_stopped) and the gripper stream */
     sizeof(tao_core_output_t), /* today */
 };
 /* The input is not recorded as bytes (tao.rec_input_t is): its size only tells the core's generation. 256 = up to
  * a69f2c8, before input.robot (decoded from rec_input_t.joint_status, io_cycle.c) and input.gains (an older record
  * carries no gain changes). */
-static const size_t kInputSizes[] = {256, sizeof(tao_core_input_t)};
+static const size_t kInputSizes[] = {256, sizeof(tao_core_input_t)}; /* and the gripper feedback */
 
 static int layout_known(int32_t size, const size_t *sizes, size_t n) {
   for (size_t i = 0; i < n; ++i)

@@ -18,6 +18,7 @@ const Entry kTasks[] = {
     {"wipe", make_wipe_task},
     {"peel", make_peel_task},
     {"cut", make_cut_task},
+    {"blind_box", make_blind_box_task},
 };
 }  // namespace
 

@@ -10,6 +10,7 @@ std::unique_ptr<Task> make_pump_task();  // pump.cpp: Pressing Pump Head
 std::unique_ptr<Task> make_wipe_task();  // wipe.cpp: Wiping Whiteboard Marks
 std::unique_ptr<Task> make_peel_task();  // peel.cpp: Peeling Cucumber
 std::unique_ptr<Task> make_cut_task();   // cut.cpp: Cutting Cucumber
+std::unique_ptr<Task> make_blind_box_task();  // blind_box.cpp: Blind Box Sorting
 
 // Helpers the task files share.
 inline Eigen::Vector3d vec3(const dReal* v) { return Eigen::Vector3d(v[0], v[1], v[2]); }

@@ -10,6 +10,7 @@
  *   -> 3 reference q_pos(t), F_d(t) -> RUN: 4 gate g = [p_c >= eta] -> g ? 5 admittance (e), target pose, DLS IK,
  *      q_cmd_prev + dt qd : 6 q_pos (+ w(s) residual after contact) -> 7 limiter -> q_cmd
  *   HOLD / FAULT: 7 decelerate and hold (FAULT with a robot stop: follow the measured q) -> the output (step 8, the joint command on the bus, is the caller's).
+ *   Beside the joints, the chunk's gripper column: 3 reference -> 7 clamp and rate limit, or hold (gripper.h).
  * The admittance Jacobian and the IK use q_cmd_prev (what the position-controlled arm was told), the F/T
  * sensor orientation uses the measured q (the tool's weight acts on the real arm).
  * Same params and same input sequence -> bit-identical outputs (same binary). Two arms = two tao_core_t.
@@ -25,6 +26,7 @@
 #include "tao/ftcomp.h"
 #include "tao/gains.h"
 #include "tao/gate.h"
+#include "tao/gripper.h"
 #include "tao/kin.h"
 #include "tao/refproc.h"
 #include "tao/safety.h"
@@ -78,6 +80,9 @@ typedef struct {
   const tao_core_chunk_t *chunk;  /* a chunk that arrived since the last cycle, or NULL; read during the call only */
   const tao_core_gains_t *gains;  /* an online gain change that arrived since the last cycle, or NULL (gains.h);
                                    * read during the call only */
+  double gripper_opening;         /* measured gripper opening [m] (the newest GRIPPER_STATE) */
+  int32_t gripper_fresh;          /* 1 if a new, valid gripper state arrived for this cycle (the command starts at
+                                   * the first one) */
 } tao_core_input_t;
 
 /* Per-cycle telemetry (not needed to drive the arm; for tuning, plots and logs). */
@@ -126,6 +131,10 @@ typedef struct {
   uint32_t fault_count_ext[TAO_FAULT_COUNT_EXT]; /* the same for bits 15.. (the robot's faults, gain refusals) */
   uint32_t robot;                 /* echo of input.robot */
   int32_t robot_stopped;          /* 1 while q_cmd follows the measured q (FAULT with a robot stop latched) */
+  double gripper_cmd;             /* opening command [m] (tao/gripper.h; meaningful when gripper_mode != NONE) */
+  double gripper_ref;             /* the chunk's column at t, clamped to the gripper's range [m] */
+  int32_t gripper_mode;           /* tao_gripper_mode_t: none (no command yet), follow, hold */
+  int32_t gripper_limited;        /* 1: the rate limit shaped gripper_cmd this cycle */
 } tao_core_output_t;
 
 /* The whole state of one arm's core. A plain value: copy it, put it in static memory, hash it. */
@@ -137,6 +146,7 @@ typedef struct {
   tao_gate_state_t gate;
   tao_refproc_state_t ref;
   tao_gains_state_t gains;        /* online gain changes: p.admittance M, D, K and p.gate eta, blend_time follow it */
+  tao_gripper_state_t grip;
   /* States */
   tao_safety_mode_t modes;        /* the mode machine (safety.h) */
   int32_t have_cycle;             /* 0 before the first step */

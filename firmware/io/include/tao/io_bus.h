@@ -7,6 +7,8 @@
  * feedback (fresh_cycle_byte in io_bus.c). The robot's reports (ESTOP_ROBOT, FAULT_ROBOT, HEARTBEAT_ROBOT) are
  * kept as levels (io_bus_robot_bits); the firmware's own (HEARTBEAT_FW, FAULT_FW, ESTOP_FW) go out by the
  * io_bus_send_* calls (when: io_reports.c, fw_send_reports).
+ * A gripper adds GRIPPER_STATE (robot, every 10th cycle) and GRIPPER_CMD (firmware, every 10th cycle, before that
+ * cycle's JOINT_CMD): 100 Hz.
  * Every frame goes through E2E classification; corrupted, repeated, skipped, out-of-order, wrong-length and
  * unknown frames are counted (tao_e2e_counts_t) and never reach the feedback; E2E-valid frames of another period
  * are counted in frames_stale and dropped. */
@@ -45,7 +47,9 @@ typedef struct {
   tao_can_joint_state_t js;
   tao_can_wrench_t wr;
   tao_can_sync_t sync;
+  tao_can_gripper_state_t gs;   /* the newest GRIPPER_STATE (status 0 until one arrived) */
   int js_new, wr_new, sync_new; /* set on arrival, cleared by io_bus_take_feedback() */
+  int gs_new;                   /* set on arrival, cleared by the cycle that records it */
   int64_t sync_rx_ns;         /* CLOCK_MONOTONIC arrival of the newest SYNC [ns] (the real-time phase lock) */
   int have_js, have_wr, have_sync; /* 1 once one was accepted */
   /* The robot's reports (levels, until the robot reports otherwise) */
@@ -90,6 +94,9 @@ uint32_t io_bus_robot_bits(const io_bus_t *b);
 int io_bus_send_heartbeat(io_bus_t *b, uint8_t node_state, uint32_t uptime_ms);
 int io_bus_send_fault(io_bus_t *b, uint16_t code, uint32_t active);
 int io_bus_send_estop(io_bus_t *b, int active, uint8_t reason);
+
+/* Send GRIPPER_CMD for cycle `cycle`: mode (tao_can_grip_mode_t) and opening [m]. 0 ok, else counted in tx_fail. */
+int io_bus_send_gripper(io_bus_t *b, uint32_t cycle, uint8_t mode, double opening_m);
 
 #ifdef __cplusplus
 }

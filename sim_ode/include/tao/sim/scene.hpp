@@ -8,6 +8,7 @@
 
 #include "tao/sim/contact.hpp"
 #include "tao/sim/ft_sensor.hpp"
+#include "tao/sim/gripper.hpp"
 #include "tao/sim/model.hpp"
 #include "tao/sim/servo.hpp"
 
@@ -29,9 +30,11 @@ struct RobotSpec {
   Pose T_world_base = Pose::Identity();
 };
 
-// kPump and kCucumber are tasks' objects: their task builds them (Task::build_object; a pump: the pump task, a
-// cucumber: the peel or cut task, a cylinder of `size` radius x, length y along the pose's z).
-enum class ObjectKind { kBox, kSphere, kCylinder, kPlane, kPump, kCucumber };
+// kPump, kCucumber, kCan, kBin are tasks' objects: their task builds them (Task::build_object; a pump: the pump
+// task, a cylinder of `size` radius x, length y along the pose's z; a cucumber: the peel or cut task; blind_box: a
+// can of the task's mass, size = radius, height like a cylinder; an open bin, size = its outer box, walls of the
+// task's thickness).
+enum class ObjectKind { kBox, kSphere, kCylinder, kPlane, kPump, kCucumber, kCan, kBin };
 
 struct PumpSpec {
   Eigen::Vector3d head_size{0.03, 0.03, 0.02};  // head box, full lengths [m]
@@ -144,6 +147,7 @@ struct SceneSpec {
   bool has_robot = true;
   RobotSpec robot;
   ServoParams servo;
+  GripperParams gripper;         // the tool's fingers, if it has any (gripper.hpp)
   FtSensorParams ft;
   std::vector<Material> materials;
   std::vector<MaterialPair> pairs;

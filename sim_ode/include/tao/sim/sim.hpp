@@ -20,6 +20,7 @@
 
 #include "tao/sim/contact.hpp"
 #include "tao/sim/ft_sensor.hpp"
+#include "tao/sim/gripper.hpp"
 #include "tao/sim/model.hpp"
 #include "tao/sim/rng.hpp"
 #include "tao/sim/scene.hpp"
@@ -63,6 +64,9 @@ struct ObjectState {
   double cut_depth = 0.0;                  // cut (cucumber): cut front below the top at the axis [m]
   double cut_area = 0.0;                   // cut: fraction of the cross-section cut through [-]
   double cut_position = 0.0;               // cut: the cut's place along the axis, from the centre [m]
+  int can_full = -1;                       // blind_box: 1 full, 0 empty, -1 not a can
+  int in_bin = -1;                         // blind_box: the scene object (a bin) the can rests in, -1 none
+  bool grasped = false;                    // held by the gripper's grasp constraint (gripper.hpp)
 };
 
 struct Event {
@@ -83,6 +87,9 @@ class Sim {
 
   // One control period: the command that arrived for it (nullptr: none), and the e-stop input.
   void step(const Command* cmd, bool estop_active);
+  // A gripper command that arrived for the coming period (GRIPPER_CMD, 100 Hz): applied by the next step() unless
+  // a fault holds the gripper; the drive keeps it until the next one. Ignored without a gripper.
+  void command_gripper(GripperMode mode, double opening_m);
 
   int64_t cycle() const { return cycle_; }
   double time_s() const { return static_cast<double>(cycle_) * scene_.dt_control; }
@@ -117,6 +124,7 @@ class Sim {
   const Model& model() const { return model_; }
   Servo& servo() { return servo_; }
   const Servo& servo() const { return servo_; }
+  const Gripper& gripper() const { return gripper_; }
   dWorldID world() const { return world_; }
   dSpaceID env_space() const { return env_space_; }  // the scene objects' geoms (their data: GeomTag, object index)
   dBodyID object_body(int i) const;
@@ -153,6 +161,11 @@ class Sim {
   bool has_robot_ = false;
   Model model_;
   Servo servo_;
+  Gripper gripper_;
+  bool gripper_cmd_new_ = false;
+  GripperMode gripper_cmd_mode_ = GripperMode::kHold;
+  double gripper_cmd_opening_ = 0.0;
+  std::vector<dBodyID> object_bodies_;  // per scene object (nullptr: static): what the gripper can grasp
   FtSensor ft_;
   MaterialTable materials_;
   int robot_material_ = 0;
