@@ -44,6 +44,7 @@ endif()
 if(TARGET tao_io AND TARGET tao_lcmtypes)
   tao_fuzz_target(lcm_chunk lcm_chunk.c tao_io tao_lcmtypes)
   tao_fuzz_target(lcm_operator lcm_operator.c tao_io tao_lcmtypes)
+  tao_fuzz_target(lcm_gains lcm_gains.c tao_io tao_lcmtypes)
 endif()
 
 # `cmake --build build/fuzz --target fuzz_targets` builds the targets and only what they link.

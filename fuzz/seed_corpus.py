@@ -10,6 +10,9 @@ writes fuzz/corpus/<target>/seed-* (committed; `make fuzz-merge` adds what campa
   scene       every shipped scene (sim_ode/scenes, tools/hil_scenes)
   lcm_chunk   tao_chunk_t messages (lcm-gen's Python encoder) of 1, 16 and 64 frames
   lcm_operator  tao_operator_t messages: CLEAR_FAULT, REZERO, both, an unknown bit, the longest `who`
+  lcm_gains   tao_gains_t messages: a D_z change, a ramped change of every gain, the longest `source`
+
+`-m fuzz.seed_corpus lcm_chunk lcm_gains` writes only those targets' seeds.
 """
 from __future__ import annotations
 
@@ -98,6 +101,7 @@ def chunk_seeds() -> None:
         m.arm, m.frame_period_us, m.num_frames, m.num_joints = 0, 33333, k, 7
         m.q_target = [[0.1 * j + 0.01 * i for j in range(7)] for i in range(k)]
         m.wrench_d = [[0.0, 0.0, -5.0, 0.0, 0.0, 0.0] for _ in range(k)]
+        m.gripper = [0.05] * k
         m.p_contact, m.model_id = 0.5, f"seed-k{k}"
         write("lcm_chunk", f"k{k}", m.encode())
 
@@ -112,14 +116,30 @@ def operator_seeds() -> None:
         write("lcm_operator", name, m.encode())
 
 
-def main() -> None:
+def gains_seeds() -> None:
+    from tao import gains_t
+
+    for name, d_z, ramp, source in (("dz", 400.0, 0.0, "tools/set_gains.py"), ("ramped", 250.0, 0.5, "tune"),
+                                     ("long-source", 300.0, 0.2, "s" * 255)):
+        m = gains_t()
+        m.utime, m.seq, m.arm = 1_000_000, 3, 0
+        m.M, m.D, m.K = [2.0] * 6, [150.0, 150.0, d_z, 10.0, 10.0, 10.0], [0.0] * 6
+        m.eta, m.blend_time, m.ramp_s, m.source = 0.8, 0.5, ramp, source
+        write("lcm_gains", name, m.encode())
+
+
+SEEDS = {"can_frames": can_seeds, "can_udp": can_seeds, "weights": weight_seeds, "config": text_seeds,
+         "scene": text_seeds, "lcm_chunk": chunk_seeds, "lcm_operator": operator_seeds, "lcm_gains": gains_seeds}
+
+
+def main(argv=None) -> None:
+    import sys
+
+    targets = (sys.argv[1:] if argv is None else argv) or list(SEEDS)
     for t in ("config", "scene"):
         os.makedirs(os.path.join(CORPUS, t), exist_ok=True)
-    can_seeds()
-    weight_seeds()
-    text_seeds()
-    chunk_seeds()
-    operator_seeds()
+    for fn in dict.fromkeys(SEEDS[t] for t in targets):  # each writer once, in order
+        fn()
 
 
 if __name__ == "__main__":
