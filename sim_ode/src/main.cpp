@@ -224,18 +224,6 @@ struct ImagePublisher {
   }
 };
 
-std::vector<std::string> split_list(const std::string& s) {
-  std::vector<std::string> out;
-  size_t a = 0;
-  while (a <= s.size()) {
-    const size_t b = s.find(',', a);
-    out.push_back(s.substr(a, b == std::string::npos ? std::string::npos : b - a));
-    if (b == std::string::npos) break;
-    a = b + 1;
-  }
-  return out;
-}
-
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -389,7 +377,7 @@ int main(int argc, char** argv) {
     co.every = camera_every;
     co.msaa = camera_msaa;
     co.device = gl_device;
-    if (cameras != "all") co.only = split_list(cameras);
+    if (cameras != "all") co.only = tao::sim::split_commas(cameras);
     if (!camera_size.empty() && (std::sscanf(camera_size.c_str(), "%dx%d", &co.width, &co.height) != 2 ||
                                  co.width < 1 || co.height < 1 || co.width > 4096 || co.height > 4096)) {
       std::fprintf(stderr, "tao_sim: bad --camera-size '%s' (WxH, 1..4096)\n", camera_size.c_str());

@@ -97,4 +97,16 @@ std::string cameras_file(const SceneSpec& scene) {
   return (std::filesystem::path(scene.robot.urdf).parent_path() / "cameras.toml").string();
 }
 
+std::vector<std::string> split_commas(const std::string& s) {
+  std::vector<std::string> out;
+  size_t a = 0;
+  while (a <= s.size()) {
+    const size_t b = s.find(',', a);
+    out.push_back(s.substr(a, b == std::string::npos ? std::string::npos : b - a));
+    if (b == std::string::npos) break;
+    a = b + 1;
+  }
+  return out;
+}
+
 }  // namespace tao::sim

@@ -32,18 +32,6 @@ void usage(FILE* out) {
                "  --poses             print each camera's T_world_optical (row-major 4x4) at cycle 0\n");
 }
 
-std::vector<std::string> split(const std::string& s) {
-  std::vector<std::string> out;
-  size_t a = 0;
-  while (a <= s.size()) {
-    const size_t b = s.find(',', a);
-    out.push_back(s.substr(a, b == std::string::npos ? std::string::npos : b - a));
-    if (b == std::string::npos) break;
-    a = b + 1;
-  }
-  return out;
-}
-
 bool write_ppm(const std::string& path, const tao::sim::Image& im) {
   FILE* f = std::fopen(path.c_str(), "wb");
   if (!f) return false;
@@ -113,7 +101,7 @@ int main(int argc, char** argv) {
   }
   if (!q_arg.empty()) {
     scene.robot.q0.clear();
-    for (const std::string& v : split(q_arg)) {
+    for (const std::string& v : tao::sim::split_commas(q_arg)) {
       char* end = nullptr;
       scene.robot.q0.push_back(std::strtod(v.c_str(), &end));
       if (v.empty() || *end) {
@@ -133,7 +121,7 @@ int main(int argc, char** argv) {
   opt.every = every;
   opt.msaa = msaa;
   opt.device = device;
-  if (!cameras.empty()) opt.only = split(cameras);
+  if (!cameras.empty()) opt.only = tao::sim::split_commas(cameras);
   if (!size.empty() && std::sscanf(size.c_str(), "%dx%d", &opt.width, &opt.height) != 2) {
     std::fprintf(stderr, "tao_render: bad --camera-size '%s' (WxH)\n", size.c_str());
     return 2;

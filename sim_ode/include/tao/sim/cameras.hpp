@@ -43,6 +43,8 @@ bool load_cameras(const std::string& path, std::vector<CameraSpec>* out, std::st
 bool load_cameras_text(const std::string& text, const std::string& path, std::vector<CameraSpec>* out, std::string* err);
 // The intrinsics file of a scene: its [render] cameras, else cameras.toml beside the robot's URDF.
 std::string cameras_file(const SceneSpec& scene);
+// "a,b,c" -> {"a", "b", "c"}: the command lines' comma lists (an empty field stays an empty entry).
+std::vector<std::string> split_commas(const std::string& s);
 
 struct Image {
   std::string camera, channel;
