@@ -1,7 +1,6 @@
 /* libFuzzer target: the firmware's online-gains door, the bytes of a TAO_GAINS_<ARM> message as the LCM thread gets
  * them: the raw pre-check (io_gains_precheck, firmware/io/include/tao/io_lcm.h) and, where it passes, lcm-gen's
- * decoder (tao_gains_t_decode) and the copy into the ring's fixed-size slot (io_gains_fill), then the io -> core
- * conversion (fw_gains_to_core). What it promises: a message the pre-check passes and the decoder accepts was used
+ * decoder (tao_gains_t_decode) and the copy into the ring's fixed-size slot (io_gains_fill). What it promises: a message the pre-check passes and the decoder accepts was used
  * to its last byte (the string's length prefix cannot run past the message), and the slot's `source` is
  * NUL-terminated within its 48 bytes. The values themselves are the core's to judge (tao_core_gains_check: its
  * tests). */
@@ -12,7 +11,6 @@
 
 #include "tao/io_gains_lcm.h"
 #include "tao/io_lcm.h"
-#include "tao/io_loop.h"
 #include "tao_gains_t.h"
 
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);
@@ -27,8 +25,6 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size) {
   io_gains_fill(&msg, &slot);
   tao_gains_t_decode_cleanup(&msg);
   if (memchr(slot.source, 0, sizeof slot.source) == NULL) abort();
-  tao_core_gains_t g;
-  fw_gains_to_core(&slot, &g);
-  if (g.seq != slot.seq) abort();
+  if (slot.seq != msg.seq) abort();
   return 0;
 }

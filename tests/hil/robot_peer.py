@@ -132,6 +132,7 @@ def sine_chunk(seq: int, k: int, amp: float = 0.2, freq_hz: float = 0.5, frames:
     m.q_target = [[HOME[j] + amp * math.sin(2 * math.pi * freq_hz * (t0 + i * 0.033333)) for j in range(7)]
                   for i in range(frames)]
     m.wrench_d = [[0.0] * 6 for _ in range(frames)]
+    m.gripper = [0.0] * frames  # the eraser has no gripper: the column stays closed
     m.p_contact = 0.0
     m.model_id = "robot_peer"
     return m

@@ -233,7 +233,7 @@ def test_over_real_vcan_a_robot_estop_faults_the_firmware_and_the_command_follow
     fw = (f"tao_firmware --config {os.path.relpath(CONFIG, ROOT)} --can socketcan:vcan0 --lcm memq:// --no-sync-policy "
           "--log $OUT/fw.lcmlog --quiet --telemetry-decimation 1 --sync-timeout-ms 5000 --feedback-timeout-ms 5000")
     sim = (f"tao_sim --scene {scene} --seed 4 --can socketcan:vcan0 --mode lockstep --lcm memq:// "
-           "--lockstep-timeout-ms 10000 --quiet")
+           "--lockstep-timeout-ms 10000 --quiet --cameras off")  # the VM has no Mesa (EGL)
     cmd = (f"candump -L vcan0,001:7FF > $OUT/estop_fw.log & CD=$!; {fw} & FW=$!; sleep 1; {sim} & SIM=$!; "
            f"sleep 6; cansend vcan0 {on}; sleep 4; cansend vcan0 {off}; sleep 3; "
            "kill -TERM $SIM $FW; wait $FW; echo fw=$? > $OUT/fw.rc; kill $CD")

@@ -101,7 +101,9 @@ void fw_cycle(fw_t *fw, int64_t cycle, int64_t t_us, const int fresh[IO_NARMS], 
       snprintf(text, sizeof text, "operator command%s%s (seq %lld)", op & TAO_CMD_CLEAR_FAULT ? " CLEAR_FAULT" : "",
                op & TAO_CMD_REZERO ? " REZERO" : "", (long long)op_seq);
       fw_post_event(fw, t_us, cycle, fw->opt.arms[a], TAO_EVENT_T_KIND_WARN, fw->out[a].mode, fw->out[a].mode, 0, text);
-      rin.commands |= (int32_t)op;
+      /* The operator's clear is also the operator's restart: ENABLE is withheld on the clearing cycle, so the
+       * next cycle's ENABLE is given anew (a reset by itself never restarts motion: safety.h, await_enable_edge). */
+      rin.commands = (int32_t)(op & TAO_CMD_CLEAR_FAULT ? op : (op | (uint32_t)rin.commands));
     }
     if (fw->opt.rezero_at_start && !fw->rezero_done[a] && fresh[a]) {
       rin.commands |= TAO_CMD_REZERO;
