@@ -64,9 +64,8 @@ WINDOW = schema.WINDOW_LEN  # samples of the 1 kHz wrench in observation.wrench_
 SCHEMA_VERSION = 1
 EPISODES_FILE = schema.EPISODES_FILE
 WRENCH_DIR = "meta/tao_wrench_1khz"
-# Fields the gripper adds (CONTRACTS §2); a field absent from today's generated types reads as 0.
+# The chunk's gripper column (CONTRACTS §2); a chunk record of the layout before the gripper reads as 0.
 CHUNK_GRIPPER = "gripper"   # chunk_t: finger opening target per frame [m]
-STATE_GRIPPER = "gripper"   # state_t: measured finger opening [m]
 WRENCH_NAMES = ["fx", "fy", "fz", "tx", "ty", "tz"]
 JOINTS = [f"joint{i}" for i in range(1, 8)]
 
@@ -323,7 +322,7 @@ def episode_from_logs(run_dir: str, cfg: RecordConfig) -> Episode:
     idx = np.clip(cycles[:, None] + np.arange(-WINDOW + 1, 1)[None, :], 0, None)
     window = w_ext[idx]                                                      # (N, 64, 6)
     wrench = np.array([s.wrench_ext for s in states], np.float32)
-    grip = np.array([float(getattr(s, STATE_GRIPPER, 0.0)) for s in states], np.float32)
+    grip = np.array([s.gripper_opening for s in states], np.float32)   # what the node's state_vector reads
     state = np.concatenate([np.array([s.q for s in states]), np.array([s.qd for s in states]), grip[:, None]],
                            axis=1).astype(np.float32)
 

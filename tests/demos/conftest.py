@@ -4,7 +4,7 @@ import os
 
 import pytest
 
-from demos_helpers import TASK, TASKS, TOO_HARD
+from demos_helpers import SEEDS, TASK, TASKS, TOO_HARD
 from taohil.env import build_dir, in_netns
 
 
@@ -19,16 +19,17 @@ def hil():
 
 @pytest.fixture(scope="session")
 def gen(tmp_path_factory, hil):
-    """make demos three times: the pump on Ray (two parallel episodes, each in its own namespace), pump and wipe
-    in-process with their run logs kept, and one episode of a deliberately wrong expert."""
+    """make demos three times, on the demo seeds SEEDS: the pump on Ray (two parallel episodes, each in its own
+    namespace), every task in-process with its run logs kept, and one episode of a deliberately wrong expert."""
     from taohil import demos
     d = tmp_path_factory.mktemp("demos")
     cfg = d / "demos.toml"
     cfg.write_text(open(demos.CONFIG).read() + TOO_HARD)
-    ray = demos.make_demos([TASK], 2, str(d / "ray"), workers=2, config=str(cfg), progress=False)
-    inline = demos.make_demos(list(TASKS), 2, str(d / "inline"), workers=0, keep_logs=True, config=str(cfg),
+    first = SEEDS[0]
+    ray = demos.make_demos([TASK], 2, str(d / "ray"), first_seed=first, workers=2, config=str(cfg), progress=False)
+    inline = demos.make_demos(list(TASKS), 2, str(d / "inline"), first_seed=first, workers=0, keep_logs=True, config=str(cfg),
                               progress=False)
-    wrong = demos.make_demos(["pump_too_hard"], 1, str(d / "wrong"), workers=0, config=str(cfg), progress=False)
+    wrong = demos.make_demos(["pump_too_hard"], 1, str(d / "wrong"), first_seed=first, workers=0, config=str(cfg), progress=False)
     for s in (ray, inline, wrong):
         assert not s["errors"], s["errors"]
     return {"ray": ray, "inline": inline, "wrong": wrong, "dir": d}

@@ -17,7 +17,7 @@ from demos_helpers import TASKS
 def test_the_recorded_demos_train_export_and_load_in_the_c_engine(gen, tmp_path):
     data = gen["inline"]["out"]
     d = DemoSet(data, log=lambda *a: None)
-    assert [n for n, _ in d.parts] == list(TASKS)
+    assert [n for n, _ in d.parts] == sorted(TASKS)   # parts in name order
     n_frames = sum(e["frames"] for t in TASKS for e in record.read_episodes(os.path.join(data, t)))
     assert d.n_frames == n_frames and len(d.episodes) == 2 * len(TASKS) and not d.excluded
     instr = {demos_row["task"]: record.read_episodes(demos_row["dataset"])[0]["instruction"]
@@ -32,7 +32,7 @@ def test_the_recorded_demos_train_export_and_load_in_the_c_engine(gen, tmp_path)
         assert r["steps"] == 6 and r["bundle"] and np.isfinite(r["final"]["val_act"]), (name, r)
     bundle = os.path.join(out, "weights", "tao_force.taow")
     pol = TrainedPolicy.load(bundle, backend="c")
-    assert pol.manifest["dataset"]["parts"] == list(TASKS)
+    assert pol.manifest["dataset"]["parts"] == sorted(TASKS)
     assert pol.manifest["parity"] is not None and max(pol.manifest["parity"]["max_abs_err"].values()) <= 1e-4
 
     # One recorded frame (the last episode's contact onset) as the policy node would see it live.
