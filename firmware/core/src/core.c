@@ -566,8 +566,12 @@ int tao_core_step(tao_core_t *core, const tao_core_input_t *in, tao_core_output_
     limits = run_law(core, q_pos, qd_pos, wrench_d, q_new, &faults, out);
   else if (!(stopped = follow_measured(core, in, v.q_ok, q_new)))
     decelerate_and_hold(core, q_new);
+  /* A cycle the robot cannot take (no new SYNC: its command carries a stale cycle) holds the command the robot
+   * applies, so that the next one it takes is one limiter step from it (safety.h, TAO_ROBOT_SYNC_GAP). */
+  const int robot_holds = (in->robot & TAO_ROBOT_SYNC_GAP) && !stopped;
   for (int j = 0; j < TAO_KIN_NJ; ++j) {
-    core->qd_cmd[j] = stopped ? 0.0 : (q_new[j] - core->q_cmd[j]) / core->p.dt; /* a followed arm is at rest */
+    if (robot_holds) q_new[j] = core->q_cmd[j];
+    core->qd_cmd[j] = (stopped || robot_holds) ? 0.0 : (q_new[j] - core->q_cmd[j]) / core->p.dt; /* at rest */
     core->q_cmd[j] = q_new[j];
   }
   core->T_cmd_valid = 0;

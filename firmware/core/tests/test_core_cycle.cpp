@@ -501,6 +501,50 @@ INSTANTIATE_TEST_SUITE_P(Reports, CoreRobotStop, ::testing::Values(TAO_ROBOT_EST
                            return std::string(i.param == TAO_ROBOT_ESTOP ? "estop" : "servo_fault");
                          });
 
+// A short real-time silence (no new SYNC for a few cycles, below the watchdog): the robot drops the commands of
+// those cycles (they carry a stale cycle) and keeps applying the last one it took. The core holds the command
+// then (TAO_ROBOT_SYNC_GAP), so the first command the robot takes after the silence is at most one limiter step
+// from the one it applied before it, instead of the steps the command made meanwhile (issue 13: 5.5x the bound
+// after 10 ms). No fault; RUN goes on.
+TEST(CoreCycle, ACycleTheRobotCannotTakeHoldsTheCommandSoTheAppliedSetpointNeverJumps) {
+  Harness h(DefaultParams(TAO_ARM_RIGHT));
+  h.Boot();
+  double target[kNJ];
+  for (int j = 0; j < kNJ; ++j) target[j] = kHome[j] + 0.6 * (j % 2 ? 1 : -1);  // a transition at the limits
+  const double no_force[6] = {0};
+  const int gap_from = 300, gap_len = 8;  // mid-transition: the reference at ~2 rad/s
+  double applied[kNJ];  // what the robot applies: the command of the last cycle it took
+  const size_t off = h.log.size();  // the log's index of k = 0
+  for (int k = 0; k < 1200; ++k) {
+    tao_core_chunk_t c = HoldChunk(k / 200 + 1, h.world.t_us, target, no_force, 0.0);
+    const bool gap = k >= gap_from && k < gap_from + gap_len;
+    h.Step(k % 200 == 0 ? &c : nullptr, TAO_CMD_ENABLE,
+           [gap](tao_core_input_t *in) { in->robot = gap ? (uint32_t)TAO_ROBOT_SYNC_GAP : 0u; });
+    ASSERT_EQ(h.out.mode, TAO_MODE_RUN) << k;
+    ASSERT_EQ(h.out.faults, 0u) << k;
+    if (gap) {
+      for (int j = 0; j < kNJ; ++j) {
+        ASSERT_EQ(h.out.q_cmd[j], applied[j]) << "cycle " << k << " joint " << j << ": held";
+        ASSERT_EQ(h.out.qd_cmd[j], 0.0);
+      }
+      continue;
+    }
+    if (k > 0) {
+      for (int j = 0; j < kNJ; ++j) {
+        ASSERT_LE(std::fabs(h.out.q_cmd[j] - applied[j]), h.p.safety.qd_max[j] * kDt * (1 + 1e-9))
+            << "cycle " << k << " joint " << j << ": the step the robot applies";
+      }
+    }
+    std::memcpy(applied, h.out.q_cmd, sizeof applied);
+  }
+  // The silence fell while the arm moved fast: without the hold the robot's step would have been gap_len + 1
+  // limiter steps (the reference moved on by about that much).
+  const auto &before = h.log[off + gap_from - 1], &after = h.log[off + gap_from + gap_len];
+  EXPECT_GT(std::fabs(after.tel.q_pos[0] - before.tel.q_pos[0]), 0.5 * gap_len * h.p.safety.qd_max[0] * kDt);
+  // and from the cycle after the silence on, the command is inside the limiter's bounds again (it starts at rest)
+  ExpectCommandWithinLimits(h.p, h.log, off + gap_from + gap_len - 1);
+}
+
 // The robot's report gates the start: INIT is not left while it reports a stop or a fault (INIT sends DISABLED,
 // which is how a robot resets), and an unknown report bit is a fault, never ignored.
 TEST(CoreCycle, TheRobotsReportGatesTheStartAndUnknownBitsAreFaults) {

@@ -98,7 +98,14 @@ void fw_shutdown(fw_t *fw, const char *why) {
   if (fw->lcm) {
     int64_t t_us = fw->opt.lockstep ? (fw->last_cycle + 1) * (int64_t)llround(fw->params[0].dt * 1e6) : io_now_ns() / 1000;
     char text[IO_TEXT_MAX];
+    uint64_t gaps = 0;
+    for (int a = 0; a < fw->opt.narms; ++a) gaps += fw->link[a].gap_cycles;
     snprintf(text, sizeof text, "stop (%s) after %lld cycles; arms told to HOLD", why, (long long)fw->cycles_run);
+    if (!fw->opt.lockstep) { /* the cycles whose command the robot could not take (TAO_ROBOT_SYNC_GAP) */
+      const size_t n = strlen(text);
+      snprintf(text + n, sizeof text - n, "; %llu cycle(s) without a new SYNC, their commands held",
+               (unsigned long long)gaps);
+    }
     fw_post_event(fw, t_us, fw->last_cycle, -1, TAO_EVENT_T_KIND_STOP, 0, 0, 0, text);
     if (io_lcm_out_dropped(fw->lcm) > 0) {
       snprintf(text, sizeof text, "%lld outbound messages dropped (ring full): the record log has gaps",

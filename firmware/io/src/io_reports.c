@@ -27,6 +27,7 @@ uint32_t fw_robot_from_rec(int32_t joint_status) {
   if (s & IO_ROBOT_FAULT) r |= TAO_ROBOT_FAULT;
   if (s & IO_ROBOT_FT_FAULT) r |= TAO_ROBOT_FT_FAULT;
   if (s & IO_ROBOT_LINK_LOST) r |= TAO_ROBOT_LINK_LOST;
+  if (s & IO_ROBOT_SYNC_GAP) r |= TAO_ROBOT_SYNC_GAP;
   if (s & ~(IO_ROBOT_ALL | 0x3fffu)) r |= TAO_ROBOT_FAULT; /* an unknown bit: not to be ignored */
   return r;
 }
@@ -50,10 +51,14 @@ uint32_t fw_robot_watch(fw_t *fw, int a, int64_t cycle) {
     w->sync_cycle = cycle;
   }
   int lost = cycle - w->hb_cycle > IO_HB_TIMEOUT_CYCLES;
-  /* Lockstep: SYNC is the clock (its silence is the loop's bus-silence path); real time: a watchdog of its own. */
+  /* Lockstep: SYNC is the clock (its silence is the loop's bus-silence path); real time: a watchdog of its own,
+   * and a cycle without a new SYNC is one whose command the robot drops (it carries the newest SYNC's cycle, which
+   * the robot's period has left): the core holds the command then (TAO_ROBOT_SYNC_GAP). */
+  const int gap = !fw->opt.lockstep && w->sync_cycle != cycle;
   if (!fw->opt.lockstep && cycle - w->sync_cycle > IO_SYNC_TIMEOUT_CYCLES) lost = 1;
   if (lost) w->lost_cycles++;
-  return io_bus_robot_bits(b) | (lost ? IO_ROBOT_LINK_LOST : 0u);
+  if (gap) w->gap_cycles++;
+  return io_bus_robot_bits(b) | (lost ? IO_ROBOT_LINK_LOST : 0u) | (gap ? IO_ROBOT_SYNC_GAP : 0u);
 }
 
 /* ESTOP_REASON of the firmware's e-stop: the robot's own reason echoed, WATCHDOG for a lost link. */

@@ -85,6 +85,7 @@ TEST(IoFw, RobotReportsReachTheCore) {
   EXPECT_EQ(fw_robot_from_rec((int32_t)IO_ROBOT_FAULT), (uint32_t)TAO_ROBOT_FAULT);
   EXPECT_EQ(fw_robot_from_rec((int32_t)IO_ROBOT_FT_FAULT), (uint32_t)TAO_ROBOT_FT_FAULT);
   EXPECT_EQ(fw_robot_from_rec((int32_t)IO_ROBOT_LINK_LOST), (uint32_t)TAO_ROBOT_LINK_LOST);
+  EXPECT_EQ(fw_robot_from_rec((int32_t)IO_ROBOT_SYNC_GAP), (uint32_t)TAO_ROBOT_SYNC_GAP);
   EXPECT_EQ(fw_robot_from_rec(1 << 14), (uint32_t)TAO_ROBOT_FAULT);
   EXPECT_EQ(fw_robot_from_rec(1 << 25), (uint32_t)TAO_ROBOT_FAULT);
 }

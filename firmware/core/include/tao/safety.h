@@ -75,15 +75,19 @@ typedef enum {
 /* What the robot said about itself this cycle (input.robot), decoded from the bus by the I/O layer (levels: each
  * holds until the robot reports otherwise). Reactions (the mode machine, core.c): ESTOP, FAULT, FT_FAULT and
  * LINK_LOST raise the fatal faults above; DISABLED (a servo that does not track) keeps the arm out of RUN, like
- * ENABLE cleared. An unknown bit is a ROBOT_FAULT. */
+ * ENABLE cleared; SYNC_GAP is no fault: the command of that cycle is the last one (its velocity zero), because the
+ * robot keeps applying the last command it took, so the next command it takes steps from that one by no more than
+ * the limiter's bound (a short real-time silence, below the SYNC watchdog). An unknown bit is a ROBOT_FAULT. */
 typedef enum {
   TAO_ROBOT_ESTOP = 1u << 0,     /* ESTOP_ROBOT active */
   TAO_ROBOT_FAULT = 1u << 1,     /* FAULT_ROBOT with a non-zero active mask, or a STATUS_Jn = FAULT */
   TAO_ROBOT_DISABLED = 1u << 2,  /* a STATUS_Jn = DISABLED */
   TAO_ROBOT_FT_FAULT = 1u << 3,  /* the newest WRENCH: FT_STATUS bit 2 (sensor fault) set or bit 0 (valid) clear */
   TAO_ROBOT_LINK_LOST = 1u << 4, /* the I/O layer's heartbeat or real-time SYNC watchdog expired (counted in cycles) */
+  TAO_ROBOT_SYNC_GAP = 1u << 5,  /* real time: no new SYNC since the last cycle, so this cycle's command carries a
+                                  * stale cycle and the robot drops it (can_proto/README.md): the command holds */
 } tao_robot_t;
-#define TAO_ROBOT_ALL 0x1fu
+#define TAO_ROBOT_ALL 0x3fu
 
 /* Modes (= tao.event_t.MODE_*); the transitions are the table at the top. */
 typedef enum { TAO_MODE_INIT = 0, TAO_MODE_HOLD = 1, TAO_MODE_RUN = 2, TAO_MODE_FAULT = 3 } tao_mode_t;

@@ -36,7 +36,8 @@ extern "C" {
 #define IO_ROBOT_FAULT (1u << 17)     /* FAULT_ROBOT FAULT_ACTIVE != 0 */
 #define IO_ROBOT_FT_FAULT (1u << 18)  /* newest WRENCH: FT_STATUS sensor fault, or not valid */
 #define IO_ROBOT_LINK_LOST (1u << 19) /* heartbeat / real-time SYNC watchdog (io_reports.c) */
-#define IO_ROBOT_ALL (IO_ROBOT_ESTOP | IO_ROBOT_FAULT | IO_ROBOT_FT_FAULT | IO_ROBOT_LINK_LOST)
+#define IO_ROBOT_SYNC_GAP (1u << 20)  /* real time: no new SYNC since the last cycle (io_reports.c) */
+#define IO_ROBOT_ALL (IO_ROBOT_ESTOP | IO_ROBOT_FAULT | IO_ROBOT_FT_FAULT | IO_ROBOT_LINK_LOST | IO_ROBOT_SYNC_GAP)
 
 typedef struct {
   tao_can_bus_t bus;

@@ -62,6 +62,7 @@ typedef struct {
   int64_t hb_cycle, sync_cycle;     /* cycle at which the newest HEARTBEAT_ROBOT / SYNC was seen */
   uint64_t hb_seen, sync_seen;      /* the bus's counts then */
   uint64_t lost_cycles;             /* cycles with the link lost */
+  uint64_t gap_cycles;              /* real time: cycles without a new SYNC (their command held) */
   uint32_t fault_sent;              /* FAULT_ACTIVE of the last FAULT_FW */
   int estop_sent;                   /* ESTOP_ACTIVE of the last ESTOP_FW */
   int64_t estop_cycle;              /* cycle of the last ESTOP_FW */
