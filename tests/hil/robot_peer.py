@@ -17,6 +17,7 @@ import time
 
 import can
 import lcm
+import numpy as np
 
 import taocan
 from hil_helpers import FIRMWARE
@@ -46,7 +47,9 @@ class Period:
 
 class RobotPeer:
     """`script(k)` -> dict of what the robot reports in period k: estop (0/1), fault (FAULT_ACTIVE mask), ft_status,
-    heartbeat (False: none sent), joint_status (list of 7), order ("sync_first" or "feedback_first")."""
+    heartbeat (False: none sent), joint_status (list of 7), order ("sync_first" or "feedback_first"),
+    stale_state (N: before this period's JOINT_STATE, the one of period k - N again, with its cycle byte and
+    positions, under the next E2E counter: a sender that put out an old sample)."""
 
     def __init__(self, bus_spec: str):
         self.db = taocan.load_db()
@@ -62,12 +65,12 @@ class RobotPeer:
         fid, data = self.tx.encode(name, signals)
         self.bus.send(can.Message(arbitration_id=fid, data=data, is_fd=True, is_extended_id=False))
 
-    def _state(self, k: int, rep: dict):
+    def _state(self, k: int, rep: dict, q=None):
         sig = {"STATE_CYCLE": k & 0xFF}
         status = rep.get("joint_status", [3 if rep.get("fault") else 0] * 7)
         for j in range(7):
             sig[f"STATUS_J{j + 1}"] = status[j]
-            sig[f"Q_J{j + 1}"] = self.q[j]
+            sig[f"Q_J{j + 1}"] = (self.q if q is None else q)[j]
             sig[f"QD_J{j + 1}"] = 0.0
             sig[f"TAU_J{j + 1}"] = 0.0
         self.send("JOINT_STATE", **sig)
@@ -88,6 +91,9 @@ class RobotPeer:
         sync = lambda: self.send("SYNC", SYNC_CYCLE=k, SYNC_MODE=1)  # noqa: E731
         if rep.get("order", "sync_first") == "sync_first":
             sync()
+        if rep.get("stale_state"):
+            old = self.periods[k - rep["stale_state"]]
+            self._state(old.k, {}, q=old.q)
         self._state(k, rep)
         self._wrench(k, rep)
         if rep.get("order", "sync_first") != "sync_first":
@@ -122,10 +128,12 @@ class RobotPeer:
         self.bus.shutdown()
 
 
-def sine_chunk(seq: int, k: int, amp: float = 0.2, freq_hz: float = 0.5, frames: int = 30) -> chunk_t:
-    """A chunk observed at cycle k: every joint on a sine about HOME (amp [rad], freq [Hz]), frames 33.3 ms apart."""
+def sine_chunk(seq: int, k: int, amp: float = 0.2, freq_hz: float = 0.5, frames: int = 30,
+               t_us: int | None = None) -> chunk_t:
+    """A chunk observed at cycle k: every joint on a sine about HOME (amp [rad], freq [Hz]), frames 33.3 ms apart;
+    stamped k ms (lockstep) or `t_us` (real time: the firmware's clock, CLOCK_MONOTONIC)."""
     m = chunk_t()
-    m.utime = m.obs_utime = k * 1000
+    m.utime = m.obs_utime = k * 1000 if t_us is None else t_us
     m.seq, m.obs_cycle, m.arm = seq, k, 0
     m.frame_period_us, m.num_frames, m.num_joints = 33333, frames, 7
     t0 = k * 1e-3
@@ -188,16 +196,24 @@ def drive(tmp_path, bus_spec: str, cycles: int, script, chunk_every: int = 200, 
     return peer, fw.log, out
 
 
-def drive_realtime(tmp_path, bus_spec: str, periods: int, sync_gap: tuple[int, int]):
+def drive_realtime(tmp_path, bus_spec: str, periods: int, sync_gap: tuple[int, int] = (0, 0),
+                   silences: tuple = (), chunk_every: int | None = None, amp: float = 0.2, freq_hz: float = 0.5,
+                   frames: int = 30):
     """Real time: the peer on its own 1 kHz clock (absolute deadlines, CLOCK_MONOTONIC, the firmware's clock too),
-    SYNC left out for the periods in [sync_gap[0], sync_gap[1]) while JOINT_STATE, WRENCH and the heartbeat go on.
-    Returns (CLOCK_MONOTONIC [us] of the last SYNC sent before the gap, firmware log path, firmware output)."""
+    SYNC left out for the periods in [sync_gap[0], sync_gap[1]) while JOINT_STATE, WRENCH and the heartbeat go on;
+    nothing at all sent in the periods of each [a, b) of `silences`; a sine chunk over LCM every `chunk_every`
+    periods from period 100 (sine_chunk's `amp`, `freq_hz`, `frames`). The peer is the robot: at the start of period k it applies the newest
+    JOINT_CMD that answered period k-1 (CMD_CYCLE), else it keeps the setpoint it applied (a command that came
+    late or for another period is dropped). Returns (CLOCK_MONOTONIC [us] of the last SYNC sent before the gap,
+    firmware log path, firmware output, the setpoint applied in each period [periods x 7])."""
     log = os.path.join(str(tmp_path), "firmware.lcmlog")
     fw = subprocess.Popen([FIRMWARE, "--config", CONFIG, "--can", bus_spec, "--realtime", "--rt-priority", "0",
                            "--quiet", "--telemetry-decimation", "1", "--log", log],
                           stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     peer = RobotPeer(bus_spec)
+    lc = lcm.LCM(LCM_URL) if chunk_every else None
     last_sync_us = None
+    applied = [list(HOME)]
     try:
         time.sleep(0.5)
         t0 = time.monotonic_ns()
@@ -205,6 +221,19 @@ def drive_realtime(tmp_path, bus_spec: str, periods: int, sync_gap: tuple[int, i
             wait = (t0 + k * 1_000_000 - time.monotonic_ns()) / 1e9
             if wait > 0:
                 time.sleep(wait)
+            answer = None  # what the firmware sent during period k-1 that answers it
+            while (msg := peer.bus.recv(0.0)) is not None:
+                _, name, sig = peer.rx.decode(msg.arbitration_id, bytes(msg.data), msg.is_fd)
+                if name == "JOINT_CMD" and sig and sig["CMD_CYCLE"] == ((k - 1) & 0xFF) and k > 0:
+                    answer = [sig[f"Q_CMD_J{j + 1}"] for j in range(7)] if sig["CMD_MODE"] == CMD_POSITION else None
+            if k > 0:
+                applied.append(answer if answer is not None else applied[-1])
+            peer.q = list(applied[-1])  # ideal servo
+            if chunk_every and k >= 100 and (k - 100) % chunk_every == 0:
+                lc.publish("TAO_CHUNK_RIGHT", sine_chunk(k // chunk_every + 1, k, amp, freq_hz, frames,
+                                                         t_us=time.monotonic_ns() // 1000).encode())
+            if any(a <= k < b for a, b in silences):
+                continue
             if not sync_gap[0] <= k < sync_gap[1]:
                 peer.send("SYNC", SYNC_CYCLE=k, SYNC_MODE=0)
                 if k < sync_gap[0]:
@@ -213,10 +242,8 @@ def drive_realtime(tmp_path, bus_spec: str, periods: int, sync_gap: tuple[int, i
             peer._wrench(k, {})
             if k % 100 == 0:
                 peer.send("HEARTBEAT_ROBOT", NODE_STATE=2, UPTIME_MS=k)
-            while peer.bus.recv(0.0) is not None:  # the firmware's frames: not used here
-                pass
     finally:
         peer.close()
         fw.terminate()
         out, _ = fw.communicate(timeout=30)
-    return last_sync_us, log, out
+    return last_sync_us, log, out, np.array(applied)

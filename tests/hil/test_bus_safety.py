@@ -192,12 +192,36 @@ def test_feedback_before_sync_is_an_order_the_contract_allows(feedback_first):
     assert not np.any(tel.faults), text
 
 
+# period -> age [periods] of an old JOINT_STATE sent before its own: around t = 1 s, where the chunks' sine
+# (robot_peer.sine_chunk: 0.2 rad at 0.5 Hz, every joint in phase) crosses HOME fastest
+STALE_AGES = {980: 129, 1010: 200, 1040: 255}
+
+
+def test_an_old_joint_state_is_dropped_and_counted_and_never_reaches_the_core(tmp_path):
+    """Freshness is bound to the cycle, not to E2E's 8-bit counter: a JOINT_STATE 129-255 periods old (200 ms: the
+    issue's case) sent again before the period's own, under a valid next E2E counter (a sender that put out an old
+    sample), is dropped and counted, and the core's measured q is the period's own on every cycle (the arm moves
+    0.08-0.15 rad between the two samples)."""
+    peer, log, text = drive(tmp_path, bus(7), 1100, lambda k: {"stale_state": STALE_AGES.get(k)})
+    tel = telemetry(log)
+    sent = {p.k: np.array(p.q) for p in peer.periods}
+    by_cycle = dict(zip(tel.cycle.tolist(), tel.q))
+    for k, age in STALE_AGES.items():
+        assert np.max(np.abs(sent[k] - sent[k - age])) > 0.02, "the old sample must differ to prove anything"
+        for c in (k, k + 1):
+            np.testing.assert_allclose(by_cycle[c], sent[c], atol=QUANT, err_msg=f"cycle {c}: the old sample used?")
+    stats = hil_log.read(log).stats
+    assert stats[-1].can_rx_bad == len(STALE_AGES), (stats[-1].can_rx_bad, text)
+    running = tel.cycle >= 100
+    assert np.all(tel.mode[running] == MODE_RUN) and np.all(tel.faults[running] == 0), text
+
+
 def test_in_real_time_a_lost_sync_faults_the_firmware_within_its_watchdog(tmp_path):
     """SYNC alone missing for 100 ms (state and wrench go on): ROBOT_LINK after 10 firmware cycles without SYNC
     (IO_SYNC_TIMEOUT_CYCLES), i.e. about 11 ms after the last one (measured 11.6-12.1 ms; 36.7 ms once at load 26:
     a Python peer and a SCHED_OTHER firmware on this shared 2-core machine). Asserted: inside the gap (< 90 ms),
     not before 10 cycles. Before, nothing noticed it for the whole 100 ms."""
-    last_sync_us, log, text = drive_realtime(tmp_path, bus(6), 1200, (800, 900))
+    last_sync_us, log, text, _ = drive_realtime(tmp_path, bus(6), 1200, (800, 900))
     tel = telemetry(log)
     t_us = np.round(tel.t * 1e6).astype(np.int64)
     hit = np.flatnonzero((tel.faults & FAULT_ROBOT_LINK) != 0)
@@ -250,3 +274,43 @@ def test_over_real_vcan_a_robot_estop_faults_the_firmware_and_the_command_follow
     est = [re.search(r"001##\d([0-9A-F]{16})", ln) for ln in open(tmp_path / "vm" / "estop_fw.log")]
     active = [int(m.group(1)[6:8], 16) for m in est if m]  # byte 3: ESTOP_ACTIVE
     assert active and active[0] == 1 and active[-1] == 0 and active.count(0) == 1, active
+
+
+SILENCES = tuple((a, a + 7) for a in (900, 1250, 1600, 1950, 2300))   # 7 periods of bus silence each
+
+
+def test_after_a_short_real_time_silence_the_setpoint_the_robot_applies_steps_within_the_bound(tmp_path):
+    """Real time, the peer the robot (it applies the command that answered its period, else keeps its setpoint):
+    the bus falls silent for 7 periods (below the 10-cycle SYNC watchdog) five times while the arm follows a sine
+    chunk stream at up to 1.57 rad/s. The firmware's commands during a silence carry a cycle the robot has left and
+    are dropped; the firmware holds its command on those cycles (TAO_ROBOT_SYNC_GAP), so the first setpoint the
+    robot applies after the silence is within one limiter step (qd_max dt, + the bus's 1e-5 rad rounding) of the
+    one it applied before, plus one step the robot may have missed by itself just before or after it (this Python
+    peer and a SCHED_OTHER firmware on a shared 2-core machine: an answer now and then arrives after the period it
+    answers; a firmware cycle that ran late covers 2 ms): 2 limiter steps. Before, the command moved on meanwhile:
+    8 steps of the reference (> 6.9 mrad on the silences checked; 11 mrad after 10 ms in the issue). Asserted on
+    the silences during which the reference moved by more than 3 limiter steps (the arm was moving), at least two
+    of the five; no fault."""
+    dt = config()["global"]["dt"]
+    bound = np.array(config()["common"]["safety"]["qd_max"]) * dt + QUANT
+    amp, hz = 0.2, 1.25   # 1.57 rad/s, 12.3 rad/s^2: within the limits; 16-frame chunks (2/3 of a period)
+    _, log, text, applied = drive_realtime(tmp_path, bus(8), 2600, silences=SILENCES, chunk_every=200, amp=amp,
+                                           freq_hz=hz, frames=16)
+    tel = telemetry(log)
+    checked = 0
+    for a, b in SILENCES:
+        before = applied[a - 1]                                 # applied in the last period before the silence
+        after = next(applied[k] for k in range(b, b + 50) if np.any(applied[k] != applied[b - 1]))
+        # the chunks' sine (robot_peer.sine_chunk, period k at k ms) over the silence
+        moved = amp * abs(np.sin(2 * np.pi * hz * (b - 1) / 1000) - np.sin(2 * np.pi * hz * (a - 1) / 1000))
+        if moved > 3 * bound.max():
+            checked += 1
+            step = np.abs(after - before)
+            assert np.all(step <= 2 * bound), f"silence [{a}, {b}): applied step {step.max() * 1e3:.2f} mrad " \
+                                           f"(the reference moved {moved * 1e3:.1f} mrad)"
+    assert checked >= 2, f"the arm moved during only {checked} of the silences"
+    assert not np.any(tel.faults & FAULT_ROBOT_LINK), "a silence below the watchdog is no fault"
+    assert (tel.mode[-300:] == MODE_RUN).all(), text
+    stop = [e.text for e in hil_log.read(log).events if "without a new SYNC" in e.text]
+    assert stop and int(stop[-1].split("; ")[-1].split()[0]) >= 7 * len(SILENCES), stop
+

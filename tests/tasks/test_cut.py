@@ -8,6 +8,9 @@ from tao_experts.cut import CutExpert
 class TestCut(TaskSuite):
     TASK = "cut"
     EXPERT = CutExpert
+    # The saw's stroke reversals ask up to 70-90 rad/s^2 of joint 4 (limit 20) and 2.2 rad/s (limit 2): the
+    # reference and the limiter shape them (measured 15-18 mrad off the raw stream), as they must.
+    STREAM_BEYOND_LIMITS = True
 
     def check_ood(self, id_run, ood_run):
         assert any(c.startswith('robot.tool = "../../../urdf/tools/knife_ood.urdf"') for c in ood_run.outcome["conditions"])
