@@ -50,15 +50,16 @@ int main(void) {
   const char *env = getenv("TAO_BENCH_LCM_N");
   const long n = env ? atol(env) : 3000;
   /* the payload: an encoded chunk of K = 16 frames (what the policy sends), its first 16 bytes overwritten */
-  double q[16 * kNj], w[16 * 6];
+  double q[16 * kNj], w[16 * 6], g[16];
   memset(q, 0, sizeof q);
   memset(w, 0, sizeof w);
+  memset(g, 0, sizeof g);
   double *qp[16], *wp[16];
   for (int k = 0; k < 16; ++k) {
     qp[k] = q + k * kNj;
     wp[k] = w + k * 6;
   }
-  tao_chunk_t c = {.num_frames = 16, .num_joints = kNj, .q_target = qp, .wrench_d = wp,
+  tao_chunk_t c = {.num_frames = 16, .num_joints = kNj, .q_target = qp, .wrench_d = wp, .gripper = g,
                    .model_id = (char *)"bench"};
   const int size = tao_chunk_t_encoded_size(&c);
   unsigned char *buf = (unsigned char *)malloc((size_t)size);
