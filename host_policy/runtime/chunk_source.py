@@ -211,7 +211,9 @@ def serve(policy: Policy, arm: int, url: str = LCM_URL, realtime: bool = False, 
             answered.clear()
             answered[s.cycle] = publish(s, s.utime, t_rx)
 
-    lc.subscribe(f"TAO_STATE_{name}", on_state)
+    # Unbounded: LCM's default queue of 30 drops the newest states once it is full, so a source that fell behind
+    # a firmware running on without it (a restarted node) kept answering requests older than its telemetry.
+    lc.subscribe(f"TAO_STATE_{name}", on_state).set_queue_capacity(0)
     log(f"[chunk_source] {policy.model_id}: listening on TAO_STATE_{name}, answering on TAO_CHUNK_{name}")
     t_end = None if duration_s is None else time.monotonic() + duration_s
     period = 1.0 / rate_hz
