@@ -40,6 +40,17 @@ from tao import chunk_t, sim_truth_t
 from taohil.env import LCM_URL, ROOT
 
 DEFAULT_CONFIG = os.path.join(ROOT, "config", "default.toml")
+IK_TOL_M = 2e-3           # a waypoint is reached when the tool centre is this close (the solver's usual result: < 1e-6)
+# Accepted for a waypoint the arm cannot reach exactly inside the limits: a fraction of the objects (cans 66 mm,
+# cucumbers 40 mm, pads >= 45 mm wide) and about the admittance's own excursion in contact. The emulator still judges
+# the episode: a miss that matters (the cut's 3 mm kerf tolerance) fails it rather than being hidden.
+IK_REACH_TOL_M = 5e-3
+# In free motion through the air (a segment labelled "free": from the start pose towards the hover point, >= 25 mm
+# above anything) the path is the expert's own choice, as a person's is: the reachable pose nearest it will do.
+IK_FREE_REACH_TOL_M = 20e-3
+IK_RESTARTS = 12
+IK_RESTART_SPREAD_RAD = 0.4
+IK_RESTART_SEED = 16
 LIMIT_MARGIN_RAD = 0.03   # the plan keeps this far inside the firmware's command limits (its safety clamps there)
 CHUNK_LATENCY_S = 0.05    # a lockstep chunk enters the core this long after its observation (firmware default)
 CHUNK_PERIOD_S = 6 * 33e-3  # one chunk per 6 states
@@ -180,18 +191,52 @@ class ExpertIK:
             self.ik.model.lowerPositionLimit[i] = lo[k] + LIMIT_MARGIN_RAD
             self.ik.model.upperPositionLimit[i] = hi[k] - LIMIT_MARGIN_RAD
         self.q_last: np.ndarray | None = None
+        self.near_misses = 0
+        self.worst_miss_m = 0.0
 
     def fk(self, q7) -> tuple[np.ndarray, np.ndarray]:
         return self.ik.fk(q7)
 
-    def solve(self, p: np.ndarray, R: np.ndarray, q_init: np.ndarray | None = None) -> np.ndarray:
-        q0 = q_init if q_init is not None else self.q_last
+    def solve(self, p: np.ndarray, R: np.ndarray, q_init: np.ndarray | None = None,
+              reach_tol_m: float = IK_REACH_TOL_M) -> np.ndarray:
+        """The joint solution of the pose (p, R) nearest q_init (default: the last solution). The warm start is
+        taken when it reaches p within IK_TOL_M. Otherwise the projected DLS stalled against a joint limit (every
+        miss in the default demo set was 2-3 mm there): IK_RESTARTS deterministic restarts around the warm start,
+        and the reachable solution nearest it in joint space is taken if it is within reach_tol_m, else the
+        waypoint is refused. Each accepted near miss is counted in `near_misses` (worst in `worst_miss_m`)."""
+        q0 = np.asarray(q_init if q_init is not None else self.q_last, dtype=float)
         q = self.ik.solve(q0, p, R, iters=300)
         err = np.linalg.norm(self.ik.fk(q)[0] - p)
-        if err > 2e-3:
-            raise RuntimeError(f"IK: tool centre {np.round(p, 4)} unreachable inside the joint limits ({err * 1e3:.1f} mm off)")
+        if err > IK_TOL_M:
+            q, err = self._restart(q0, p, R, q, err)
+            if err > reach_tol_m:
+                raise RuntimeError(f"IK: tool centre {np.round(p, 4)} unreachable inside the joint limits "
+                                   f"({err * 1e3:.1f} mm off after {IK_RESTARTS} restarts)")
+            if err > IK_TOL_M:
+                self.near_misses += 1
+                self.worst_miss_m = max(self.worst_miss_m, err)
         self.q_last = q
         return q
+
+    def _restart(self, q0, p, R, q_best, err_best):
+        """Restarts from q0 moved by up to IK_RESTART_SPREAD_RAD per joint (a fixed generator, so a run is a
+        function of its seed); among those within IK_TOL_M the one nearest q0, else the one nearest p."""
+        rng = np.random.default_rng(IK_RESTART_SEED)
+        lo = np.array([self.ik.model.lowerPositionLimit[i] for i in self.ik.idx_q])
+        hi = np.array([self.ik.model.upperPositionLimit[i] for i in self.ik.idx_q])
+        good = []
+        for _ in range(IK_RESTARTS):
+            qs = np.clip(q0 + rng.uniform(-IK_RESTART_SPREAD_RAD, IK_RESTART_SPREAD_RAD, q0.shape), lo, hi)
+            q = self.ik.solve(qs, p, R, iters=300)
+            err = np.linalg.norm(self.ik.fk(q)[0] - p)
+            if err <= IK_TOL_M:
+                good.append(q)
+            elif err < err_best:
+                q_best, err_best = q, err
+        if good:
+            q = min(good, key=lambda g: float(np.max(np.abs(g - q0))))
+            return q, float(np.linalg.norm(self.ik.fk(q)[0] - p))
+        return q_best, err_best
 
 
 def tool_pad(tool: str) -> np.ndarray:
@@ -324,6 +369,7 @@ class Expert(Policy):
         self.truth_source = truth
         self.realtime = realtime
         self.ikin = ExpertIK(arm, tool, config_path)
+        self._misses_said = 0
         self.plan_: Plan | None = None
         self.t0_us: int | None = None
         self.log: list[str] = []
@@ -365,11 +411,22 @@ class Expert(Policy):
         w = np.zeros((self.num_frames, 6))
         g = np.array([self.plan_.gripper_at(tk) for tk in ts])
         q_prev = self.ikin.q_last
+        self.ikin.worst_miss_m = 0.0  # this chunk's
         for k, tk in enumerate(ts):
             p, R, wk, _ = self.plan_.sample(tk)
-            q[k] = self.ikin.solve(p, R, q_prev)
+            seg = self.plan_.segment(tk)
+            free = seg is not None and seg.label == "free" and not seg.gate
+            try:
+                q[k] = self.ikin.solve(p, R, q_prev, IK_FREE_REACH_TOL_M if free else IK_REACH_TOL_M)
+            except RuntimeError as e:
+                raise RuntimeError(f"{e}, t {tk:.2f} s, segment '{seg.label if seg else 'end'}'") from None
             q_prev = q[k]
             w[k] = wk
+        if self.ikin.near_misses > self._misses_said:
+            self.say(f"t {t:.2f} s: {self.ikin.near_misses - self._misses_said} waypoint(s) of this chunk reached only "
+                     f"within {self.ikin.worst_miss_m * 1e3:.1f} mm (inside the limits; accepted up to {IK_REACH_TOL_M * 1e3:.0f} mm, "
+                     f"{IK_FREE_REACH_TOL_M * 1e3:.0f} mm in free motion)")
+            self._misses_said = self.ikin.near_misses
         # Warm start of the next chunk: the solution at its first frame (one chunk period on).
         self.ikin.q_last = q[min(self.num_frames - 1, int(round(CHUNK_PERIOD_S / (FRAME_PERIOD_US * 1e-6))))]
         # The gate holds for the whole chunk: decide it at the middle of its execution window.
