@@ -171,15 +171,26 @@ def task_summary(task: str, recs: list[dict]) -> dict:
             "force_critical_fraction": sum(r["force_critical_fraction"] * r["frames"] for r in ok) / frames
             if frames else 0.0,
             "seeds": [r["seed"] for r in ok], "failed_seeds": [r["seed"] for r in ok if r["failed"]],
-            "error_keys": [r["key"] for r in recs if not r["ok"]]}
+            "error_keys": [r["key"] for r in recs if not r["ok"]],
+            "attempted": len(recs), "expert_success_rate": (sum(r["success"] for r in ok) / len(recs)) if recs else 0.0}
+
+
+def attempted(row: dict) -> int:
+    return row["episodes"] + row["errors"]
+
+
+def success_rate(row: dict) -> float:
+    """Expert success [%] over every episode attempted: one that errored (did not run through) is a failure."""
+    n = attempted(row)
+    return 100.0 * row["expert_success"] / n if n else 0.0
 
 
 def render_summary(rows: list[dict], wall_s: float, workers: str) -> str:
-    head = "| task | episodes | frames | expert success | failed (kept, flagged) | contact fraction | force-critical | errors |"
+    head = "| task | episodes recorded | frames | expert success (of attempted) | failed (kept, flagged) | contact fraction | force-critical | errors |"
     lines = [head, "|" + "---|" * 8]
     for r in rows:
-        rate = 100.0 * r["expert_success"] / r["episodes"] if r["episodes"] else 0.0
-        lines.append(f"| {r['task']} | {r['episodes']} | {r['frames']} | {r['expert_success']}/{r['episodes']} "
+        n, rate = attempted(r), success_rate(r)
+        lines.append(f"| {r['task']} | {r['episodes']} | {r['frames']} | {r['expert_success']}/{n} "
                      f"({rate:.1f} %) | {r['failed_kept']} | {r['contact_fraction']:.3f} | "
                      f"{r['force_critical_fraction']:.3f} | {r['errors']} |")
     lines.append(f"\n{sum(r['episodes'] for r in rows)} episodes in {wall_s:.0f} s wall ({workers}).")
@@ -194,7 +205,7 @@ def print_summary(rows: list[dict]) -> None:
               "errors"):
         tab.add_column(c, justify="left" if c == "task" else "right")
     for r in rows:
-        rate = 100.0 * r["expert_success"] / r["episodes"] if r["episodes"] else 0.0
+        rate = success_rate(r)
         tab.add_row(r["task"], str(r["episodes"]), str(r["frames"]), f"{rate:.1f} %", str(r["failed_kept"]),
                     f"{r['contact_fraction']:.3f}", f"{r['force_critical_fraction']:.3f}", str(r["errors"]))
     Console().print(tab)

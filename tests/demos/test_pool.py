@@ -73,3 +73,17 @@ def test_demo_and_eval_seed_ranges_are_disjoint():
     assert seeds.range_of(17) == "demo" and seeds.range_of(100017) == "eval" and seeds.range_of(50000) is None
     with pytest.raises(ValueError):
         seeds.seeds(seeds.DEMO, 2, first=len(seeds.DEMO) - 1)
+
+
+def test_an_errored_episode_counts_as_a_failed_attempt_in_the_demo_summary():
+    from taohil import demos
+    ok = {"seed": 1, "frames": 10, "success": True, "failed": False, "contact_fraction": 0.5,
+          "force_critical_fraction": 0.1}
+    recs = [{"ok": True, "key": "t/id/000001", "result": ok},
+            {"ok": True, "key": "t/id/000002", "result": dict(ok, seed=2, success=False, failed=True)},
+            {"ok": False, "key": "t/id/000003", "result": None}]
+    row = demos.task_summary("t", recs)
+    assert (row["episodes"], row["errors"], row["attempted"], row["expert_success"]) == (2, 1, 3, 1)
+    assert abs(row["expert_success_rate"] - 1 / 3) < 1e-12
+    table = demos.render_summary([row], 1.0, "in-process")
+    assert "| 1/3 (33.3 %) |" in table
