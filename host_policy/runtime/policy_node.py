@@ -227,8 +227,20 @@ class LearnedPolicy(Policy):
         c = self.bundle.predict(obs, chunk_seed(self.seed, state.cycle))
         if not all(np.all(np.isfinite(a)) for a in (c.q_target, c.wrench_d, c.gripper, c.p_contact)):
             raise NoChunk("output: the network produced non-finite values")
-        return Prediction(q_target=c.q_target, wrench_d=c.wrench_d, p_contact=min(max(c.p_contact, 0.0), 1.0),
+        return Prediction(q_target=c.q_target, wrench_d=c.wrench_d, p_contact=executed_p_contact(self.bundle.control,
+                                                                                                  c.p_contact),
                           gripper=c.gripper)
+
+
+def executed_p_contact(control: str, p_contact: float) -> float:
+    """The contact probability the firmware's gate receives. A bundle whose `control` is "position" (the base,
+    base + F-FiLM: no force control, Tables III/IV) is tracked by position whatever its contact head says (0: the
+    gate stays in the position branch); "force" passes the head's estimate on, clamped to [0, 1]."""
+    if control == "position":
+        return 0.0
+    if control != "force":
+        raise ValueError(f"bundle control {control!r}: not position or force")
+    return min(max(float(p_contact), 0.0), 1.0)
 
 
 def lockstep_observations(log_path: str, arm: int, cameras) -> tuple[list, NodeInputs]:
