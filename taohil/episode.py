@@ -437,7 +437,8 @@ def render(s: dict) -> str:
             lines.append(f"    {o['reason']}")
     for arm, m in s.get("metrics", {}).items():
         lines.append(f"  {arm}: {m['cycles']} cycles ({m['duration_s']:.2f} s), {m['contact_entries']} contact "
-                     f"entr{'y' if m['contact_entries'] == 1 else 'ies'}, {m['contact_s']:.2f} s in contact")
+                     f"entr{'y' if m['contact_entries'] == 1 else 'ies'}, {m['contact_s']:.2f} s in contact, "
+                     f"peak |F| {m['force_peak_N']:.1f} N")
         lines.append(f"    force tracking in the plateaus: max |F_z - F_d,z| = {m['force_err_max_N']:.3f} N, "
                      f"rms {m['force_err_rms_N']:.3f} N over {len(m['plateaus'])} plateaus")
         lines.append(f"    command step: max {m['step_max_rad']:.5f} rad/cycle, at entry {m['step_entry_rad']:.5f}, "

@@ -193,6 +193,8 @@ def episode_metrics(tel: Telemetry, qd_max: float, dt: float = 1e-3) -> dict:
         "contact_entries": int(len(on)),
         "contact_exits": int(len(off)),
         "contact_s": float(np.sum(tel.gate) * dt),
+        # the largest compensated wrist force over the episode (the pump's "excessive pressing force" failure)
+        "force_peak_N": float(np.linalg.norm(tel.wrench_ext[:, :3], axis=1).max()) if len(tel.t) else 0.0,
         "plateaus": [(float(tel.t[a]), float(tel.t[b - 1]), float(np.mean(tel.wrench_d[a:b, 2]))) for a, b in windows],
         "force_err_max_N": float(max((np.max(np.abs(e)) for e in win_err), default=float("nan"))),
         "force_err_rms_N": float(np.sqrt(np.mean(np.concatenate(win_err) ** 2))) if win_err else float("nan"),
