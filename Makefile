@@ -9,6 +9,9 @@
 #   make train    every policy variant (base, TAO-Force, DePost, FVLMoE, ablations) on DATA (default out/demos)
 #                 into TRAIN_OUT (default out/train); NPROC=N runs it under torchrun; TRAIN_ARGS adds flags
 #   make train-synth  the same pipeline end to end on a small synthetic dataset (tiny preset, a few minutes)
+#   make eval     the evaluation harness's smoke: Tables I-IV with the shipped weights/, 1 trial per cell
+#                 (tools/eval.py; EVAL_ARGS adds flags, e.g. EVAL_ARGS="--trials 30" for the full sweep)
+#   make reproduce  demos -> training -> the full evaluation (30 trials per cell) into out/reproduce
 # Set-up (apt packages, .venv with pinned versions, the project's packages installed editable) runs by itself the
 # first time and again when its inputs change.
 
@@ -23,7 +26,8 @@ FUZZ_TARGETS ?=
 JOBS  ?= $(shell nproc)
 CMAKE_ARGS := -G Ninja -DTAO_PYTHON=$(PY) -Wno-dev
 
-.PHONY: all setup build build-asan build-fuzz test bench run fuzz fuzz-merge demos infer-lib train train-synth clean
+.PHONY: all setup build build-asan build-fuzz test bench run fuzz fuzz-merge demos infer-lib train train-synth eval \
+	reproduce clean
 all: build build-asan
 
 .stamps/setup: scripts/setup.sh pyproject.toml $(wildcard deps/*.txt) $(wildcard scripts/setup.d/*.sh)
@@ -45,15 +49,16 @@ test: build build-asan
 bench: build
 	@bash scripts/run_bench.sh
 
-# make run POLICY=<name>.taow [BACKEND=c|torch] [POLICY_TASK=pump] [POLICY_SEED=1]: a trained policy (the policy
-# node) performs the task, lockstep HIL, cameras on; RUN_ARGS adds tools/hil_run.py flags. No POLICY: the default.
-POLICY      ?=
+# make run: the shipped TAO-Force weights (weights/tao_force.taow, the policy node on the C engine) press the pump,
+# ID, seed POLICY_SEED, lockstep HIL with cameras on. POLICY=<name>.taow another bundle, BACKEND=torch, POLICY_TASK;
+# POLICY=none the scripted press episode of the slice. RUN_ARGS adds tools/hil_run.py flags.
+POLICY      ?= $(ROOT)/weights/tao_force.taow
 BACKEND     ?= c
 POLICY_TASK ?= pump
-POLICY_SEED ?= 1
+POLICY_SEED ?= 100000
 RUN_ARGS    ?=
 run: build
-	@bash scripts/run.sh $(if $(POLICY),--task $(POLICY_TASK) --variant id --seed $(POLICY_SEED) --policy $(POLICY) --backend $(BACKEND)) $(RUN_ARGS)
+	@bash scripts/run.sh $(if $(filter-out none,$(POLICY)),--task $(POLICY_TASK) --variant id --seed $(POLICY_SEED) --policy $(POLICY) --backend $(BACKEND)) $(RUN_ARGS)
 
 # The libFuzzer build: clang, every library instrumented for coverage + ASan + UBSan; only the fuzz targets are built.
 build-fuzz: setup
@@ -86,6 +91,19 @@ train: infer-lib
 train-synth: infer-lib
 	@HF_HUB_OFFLINE=1 SVT_LOG=1 $(PY) -m host_policy.data.synthetic $(ROOT)/out/synth-demos --episodes-per-task 4 --frames 90
 	@$(MAKE) --no-print-directory train DATA=$(ROOT)/out/synth-demos TRAIN_OUT=$(ROOT)/out/synth-train TRAIN_ARGS="--preset tiny $(TRAIN_ARGS)"
+
+EVAL_ARGS ?=
+eval: build
+	@HF_HUB_OFFLINE=1 SVT_LOG=1 $(PY) tools/eval.py all --trials 1 --trajectories 2 --peel-episodes 1 \
+		--out $(ROOT)/out/eval-smoke/results --cache $(ROOT)/out/eval-smoke $(EVAL_ARGS)
+
+# Everything from scratch: the default demonstrations, every variant trained on them, the full evaluation of the
+# new weights (the shipped weights/ stay as they are; compare, or copy out/train/weights/* there to ship them).
+reproduce: build
+	@$(MAKE) --no-print-directory demos
+	@$(MAKE) --no-print-directory train
+	@HF_HUB_OFFLINE=1 SVT_LOG=1 $(PY) tools/eval.py all --weights $(TRAIN_OUT)/weights --trials 30 \
+		--out $(ROOT)/out/reproduce/results --cache $(ROOT)/out/reproduce $(EVAL_ARGS)
 
 clean:
 	rm -rf build
