@@ -14,6 +14,7 @@ from taohil import hil_log
 
 MODE_INIT, MODE_HOLD, MODE_RUN, MODE_FAULT = 0, 1, 2, 3
 FAULT_ROBOT_ESTOP, FAULT_ROBOT_FAULT, FAULT_FT_SENSOR, FAULT_ROBOT_LINK = 1 << 15, 1 << 16, 1 << 17, 1 << 18
+FAULT_FEEDBACK_LOST = 1 << 6
 QUANT = 1e-5  # [rad] two roundings to the bus's 1e-5 rad grid
 STOP_AT, RELEASE_AT, CLEAR_AT, CYCLES = 600, 800, 900, 1200
 
@@ -235,10 +236,15 @@ def test_in_real_time_a_lost_sync_faults_the_firmware_within_its_watchdog(tmp_pa
 
 @pytest.mark.vm
 def test_over_real_vcan_a_robot_estop_faults_the_firmware_and_the_command_follows_the_arm(tmp_path, binaries):
-    """The e-stop reaction once over real SocketCAN (vcan0 in the QEMU VM, taohil/vm.py): the emulator and the
-    firmware in lockstep, ESTOP_ROBOT active then released injected with can-utils' cansend (encoded here by
-    cantools); candump records the bus. The firmware raises ROBOT_ESTOP while it lasts, commands where the arm is
-    (to the bus's 1e-5 rad grid, twice) and sends ESTOP_FW active, then inactive on the release."""
+    """The e-stop reaction and the watchdogs once over real SocketCAN (vcan0 in the QEMU VM, taohil/vm.py): the
+    emulator and the firmware in lockstep, ESTOP_ROBOT active then released injected with can-utils' cansend
+    (encoded here by cantools); candump records the bus. The firmware raises ROBOT_ESTOP while it lasts, commands
+    where the arm is (to the bus's 1e-5 rad grid, twice) and sends ESTOP_FW active (the robot's reason echoed),
+    then inactive on the release. Then the robot dies (the emulator killed): after the lockstep's SYNC timeout the
+    firmware runs on its own clock, FEEDBACK_LOST 20 cycles after the last fresh feedback, and ROBOT_LINK once the
+    heartbeat is 300 cycles overdue: the last one came 0-100 cycles before the last feedback, so 181-281 cycles
+    after FEEDBACK_LOST (asserted with 3 cycles of slack for where the kill falls in a cycle); ESTOP_FW active
+    again, reason WATCHDOG."""
     import os
     import re
 
@@ -259,8 +265,8 @@ def test_over_real_vcan_a_robot_estop_faults_the_firmware_and_the_command_follow
     sim = (f"tao_sim --scene {scene} --seed 4 --can socketcan:vcan0 --mode lockstep --lcm memq:// "
            "--lockstep-timeout-ms 10000 --quiet --cameras off")  # the VM has no Mesa (EGL)
     cmd = (f"candump -L vcan0,001:7FF > $OUT/estop_fw.log & CD=$!; {fw} & FW=$!; sleep 1; {sim} & SIM=$!; "
-           f"sleep 6; cansend vcan0 {on}; sleep 4; cansend vcan0 {off}; sleep 3; "
-           "kill -TERM $SIM $FW; wait $FW; echo fw=$? > $OUT/fw.rc; kill $CD")
+           f"sleep 6; cansend vcan0 {on}; sleep 4; cansend vcan0 {off}; sleep 3; kill -KILL $SIM; sleep 8; "
+           "kill -TERM $FW; wait $FW; echo fw=$? > $OUT/fw.rc; kill $CD")
     files = [FIRMWARE, SIM, CONFIG, os.path.join(ROOT, scene), os.path.join(ROOT, "urdf")]
     rc = run_in_vm.run(files, cmd, str(tmp_path / "vm"), timeout_s=240)
     console = open(tmp_path / "vm" / "console.log").read()[-3000:]
@@ -271,9 +277,16 @@ def test_over_real_vcan_a_robot_estop_faults_the_firmware_and_the_command_follow
     assert np.all(np.diff(stopped) == 1), "raised on every cycle from the first frame to the release"
     assert np.all(tel.mode[stopped[0]:] == MODE_FAULT)
     assert np.max(np.abs(tel.q_cmd[stopped] - tel.q[stopped])) <= QUANT, "the command is where the arm is"
+    lost = np.flatnonzero(tel.faults & FAULT_FEEDBACK_LOST)
+    link = np.flatnonzero(tel.faults & FAULT_ROBOT_LINK)
+    assert lost.size and link.size, ("the watchdogs after the robot died", console)
+    assert 178 <= tel.cycle[link[0]] - tel.cycle[lost[0]] <= 283, (tel.cycle[lost[0]], tel.cycle[link[0]])
     est = [re.search(r"001##\d([0-9A-F]{16})", ln) for ln in open(tmp_path / "vm" / "estop_fw.log")]
-    active = [int(m.group(1)[6:8], 16) for m in est if m]  # byte 3: ESTOP_ACTIVE
-    assert active and active[0] == 1 and active[-1] == 0 and active.count(0) == 1, active
+    pairs = [(int(m.group(1)[6:8], 16), int(m.group(1)[8:10], 16)) for m in est if m]  # bytes 3, 4: ACTIVE, REASON
+    release = [i for i, (a, _) in enumerate(pairs) if a == 0]
+    assert len(release) == 1 and release[0] > 0, pairs
+    assert all(p == (1, 1) for p in pairs[:release[0]]), pairs          # the robot's e-stop, its reason echoed
+    assert pairs[release[0] + 1:] and all(p == (1, 2) for p in pairs[release[0] + 1:]), pairs   # WATCHDOG
 
 
 SILENCES = tuple((a, a + 7) for a in (900, 1250, 1600, 1950, 2300))   # 7 periods of bus silence each

@@ -45,8 +45,10 @@ IK_TOL_M = 2e-3           # a waypoint is reached when the tool centre is this c
 # cucumbers 40 mm, pads >= 45 mm wide) and about the admittance's own excursion in contact. The emulator still judges
 # the episode: a miss that matters (the cut's 3 mm kerf tolerance) fails it rather than being hidden.
 IK_REACH_TOL_M = 5e-3
-# In free motion through the air (a segment labelled "free": from the start pose towards the hover point, >= 25 mm
-# above anything) the path is the expert's own choice, as a person's is: the reachable pose nearest it will do.
+# In free motion through the air (segments labelled "free": from the start pose towards the hover point, >= 25 mm
+# above anything; "retreat": up and away after the task, gate off) the path is the expert's own choice, as a
+# person's is: the reachable pose nearest it will do.
+FREE_LABELS = ("free", "retreat")
 IK_FREE_REACH_TOL_M = 20e-3
 IK_RESTARTS = 12
 IK_RESTART_SPREAD_RAD = 0.4
@@ -200,14 +202,14 @@ class ExpertIK:
     def solve(self, p: np.ndarray, R: np.ndarray, q_init: np.ndarray | None = None,
               reach_tol_m: float = IK_REACH_TOL_M) -> np.ndarray:
         """The joint solution of the pose (p, R) nearest q_init (default: the last solution). The warm start is
-        taken when it reaches p within IK_TOL_M. Otherwise the projected DLS stalled against a joint limit (every
-        miss in the default demo set was 2-3 mm there): IK_RESTARTS deterministic restarts around the warm start,
-        and the reachable solution nearest it in joint space is taken if it is within reach_tol_m, else the
+        taken when it reaches p within reach_tol_m (the projected DLS stalls against a joint limit a few mm off:
+        every miss of the default demo set was 2-6 mm). Beyond that, IK_RESTARTS deterministic restarts around
+        the warm start, and the solution nearest it in joint space is taken if it is within reach_tol_m, else the
         waypoint is refused. Each accepted near miss is counted in `near_misses` (worst in `worst_miss_m`)."""
         q0 = np.asarray(q_init if q_init is not None else self.q_last, dtype=float)
         q = self.ik.solve(q0, p, R, iters=300)
         err = np.linalg.norm(self.ik.fk(q)[0] - p)
-        if err > IK_TOL_M:
+        if err > reach_tol_m:  # restarts only where the warm start is no use: they cost 12 solves a frame
             q, err = self._restart(q0, p, R, q, err)
             if err > reach_tol_m:
                 raise RuntimeError(f"IK: tool centre {np.round(p, 4)} unreachable inside the joint limits "
@@ -415,7 +417,7 @@ class Expert(Policy):
         for k, tk in enumerate(ts):
             p, R, wk, _ = self.plan_.sample(tk)
             seg = self.plan_.segment(tk)
-            free = seg is not None and seg.label == "free" and not seg.gate
+            free = seg is not None and seg.label in FREE_LABELS and not seg.gate
             try:
                 q[k] = self.ikin.solve(p, R, q_prev, IK_FREE_REACH_TOL_M if free else IK_REACH_TOL_M)
             except RuntimeError as e:
