@@ -280,13 +280,32 @@ def assemble(out: str, cache: str, task: str, variant: str, recs: list[dict], sh
     if not done:
         return row
     root = os.path.join(out, name)
-    n = record.write_dataset(root, f"tao-force/{name}", (record.Episode.load(episode_file(cache, r)) for r in done))
     row["dataset"] = root
-    row["contact_sheet"] = contact_sheet(task, [record.Episode.load(episode_file(cache, r))
-                                                for r in done[:sheet_episodes]],
-                                         os.path.join(out, f"contact_sheet_{name}.png"))
+    row["contact_sheet"] = os.path.join(out, f"contact_sheet_{name}.png")
+    stamp = assembled_stamp(cache, done)
+    stamp_path = os.path.join(cache, f"assembled_{name}.json")
+    if os.path.exists(stamp_path) and os.path.exists(row["contact_sheet"]) and os.path.isdir(root):
+        with open(stamp_path) as f:
+            if json.load(f) == stamp:  # these very episode files, written already: nothing to encode again
+                return row
+    n = record.write_dataset(root, f"tao-force/{name}", (record.Episode.load(episode_file(cache, r)) for r in done))
+    contact_sheet(task, [record.Episode.load(episode_file(cache, r)) for r in done[:sheet_episodes]],
+                  row["contact_sheet"])
     assert n == len(done)
+    with open(stamp_path, "w") as f:
+        json.dump(stamp, f, indent=0)
     return row
+
+
+def assembled_stamp(cache: str, done: list[dict]) -> list:
+    """What a task's dataset is a function of: each episode's key, spec hash and its cached file's size and
+    mtime (a re-recorded episode is a new file). Kept as <cache>/assembled_<name>.json: a run whose episodes all
+    come from the cache unchanged does not encode the dataset again."""
+    out = []
+    for r in done:
+        st = os.stat(episode_file(cache, r))
+        out.append([r["key"], r["params_sha"], st.st_size, st.st_mtime_ns])
+    return out
 
 
 def make_demos(tasks: list[str], episodes: int, out: str, *, first_seed: int = 0, variant: str = "id",

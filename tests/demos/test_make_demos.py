@@ -281,3 +281,18 @@ def test_the_blind_box_wrist_force_after_the_lift_is_the_can_s_weight(gen):
         fz[full], weight[full] = w[2], mass * 9.81
     assert sorted(fz) == [0, 1], f"seeds {SEEDS} should draw one empty and one full can"
     assert abs((fz[0] - fz[1]) - (weight[1] - weight[0])) < 0.2, (fz, weight)
+
+
+def test_a_rerun_from_the_cache_writes_nothing_again_until_an_episode_is_recorded_anew(gen):
+    out = gen["ray"]["out"]
+    ds = root(gen, "ray")
+    before = record.file_digests(ds)
+    info = os.path.join(ds, "meta", "info.json")
+    t0 = os.stat(info).st_mtime_ns
+    demos.make_demos([TASK], 2, out, first_seed=SEEDS[0], workers=0, progress=False)
+    assert os.stat(info).st_mtime_ns == t0          # every episode from the cache, unchanged: not encoded again
+    ep = os.path.join(out, "cache", TASK, "id", f"{SEEDS[0]:06d}", "episode.npz")
+    os.utime(ep)                                     # as if re-recorded
+    demos.make_demos([TASK], 2, out, first_seed=SEEDS[0], workers=0, progress=False)
+    assert os.stat(info).st_mtime_ns != t0          # written again ...
+    assert record.file_digests(ds) == before         # ... to the same bytes
