@@ -44,7 +44,7 @@ from taohil.env import LCM_URL, ROOT
 from host_policy.data.observation import state_vector
 from host_policy.data.schema import WINDOW_LEN
 
-from .chunk_source import ARM_NAMES, NoChunk, Policy, Prediction, serve
+from .chunk_source import ARM_NAMES, FRAME_PERIOD_US, NoChunk, Policy, Prediction, serve
 
 INPUT_TIMEOUT_S = 1.0  # lockstep: how long a request waits for its cycle's images and telemetry [s]
                        # (below hil_run's --chunk-wait-ms 3000: a refusal happens before the firmware gives up)
@@ -53,6 +53,12 @@ MAX_IMAGE_AGE_S = 0.1  # real time: the newest frame of each camera arrived at m
 KEEP_SAMPLES = 4096  # telemetry samples kept (4 s at 1 kHz)
 KEEP_FRAMES = 16  # frames kept per camera
 RECV_BUF_BYTES = 4 << 20  # the inputs' socket receive buffer (capped by net.core.rmem_max)
+
+
+# A chunk must last from its request until the next chunk is in: one request per 6 states (198 ms) plus the
+# firmware's policy latency (--policy-latency-ms, default 50 ms). The training's tiny preset (K = 4, 133 ms) is
+# for offline tests only.
+MIN_CHUNK_SPAN_S = 0.198 + 0.050
 
 
 def chunk_seed(episode_seed: int, cycle: int) -> int:
@@ -209,6 +215,11 @@ class LearnedPolicy(Policy):
         sha = bundle.manifest.get("weights", {}).get("sha256", "")
         self.model_id = f"{bundle.name}-{bundle.backend}" + (f"-{sha[:12]}" if sha else "")
         self.num_frames = bundle.cfg.chunk_k
+        span_s = self.num_frames * FRAME_PERIOD_US * 1e-6
+        if span_s < MIN_CHUNK_SPAN_S:
+            raise ValueError(f"{bundle.name}: a chunk of {self.num_frames} frames spans {span_s * 1e3:.0f} ms, less than "
+                             f"the {MIN_CHUNK_SPAN_S * 1e3:.0f} ms from one chunk request to the next chunk's arrival: "
+                             "the firmware would run out of reference between chunks")
 
     def observe(self, state) -> dict:
         """The network's inputs for `state` (waits for its images and telemetry); NoChunk when unusable."""

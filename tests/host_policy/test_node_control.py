@@ -15,3 +15,14 @@ def test_a_force_controlled_bundle_passes_its_contact_estimate_clamped():
 def test_an_unknown_control_is_refused():
     with pytest.raises(ValueError, match="control"):
         executed_p_contact("impedance", 0.5)
+
+
+def test_a_bundle_whose_chunk_ends_before_the_next_one_arrives_is_refused():
+    import types
+
+    from host_policy.runtime.policy_node import LearnedPolicy
+    def bundle(k):
+        return types.SimpleNamespace(name="tiny", backend="c", manifest={}, cfg=types.SimpleNamespace(chunk_k=k))
+    with pytest.raises(ValueError, match="4 frames spans 133 ms"):
+        LearnedPolicy(bundle(4), None, "", 0)
+    assert LearnedPolicy(bundle(8), None, "", 0).num_frames == 8   # 267 ms: outlasts the 248 ms
