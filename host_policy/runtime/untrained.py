@@ -57,9 +57,10 @@ def scene_q0(scene_path: str) -> list[float]:
 
 
 def export_untrained(out_dir: str, size: str = "tiny", seed: int = 0, name: str = "untrained",
-                     q_centre=None) -> str:
+                     q_centre=None, variant: str = "FFILM", control: str = "force") -> str:
     """Write <out_dir>/<name>.taow, .stats.json, .manifest.json; returns the .taow path. q_centre: centre the
-    joint statistics on this pose (centred_stats), e.g. scene_q0 of the scene it will run in."""
+    joint statistics on this pose (centred_stats), e.g. scene_q0 of the scene it will run in. variant: the force
+    fusion (model.config.Fusion name), control: how the HIL executes it ("force" or "position")."""
     import torch
 
     from host_policy.data.observation import ObservationSpec
@@ -68,7 +69,8 @@ def export_untrained(out_dir: str, size: str = "tiny", seed: int = 0, name: str 
     from host_policy.model.policy import TaoForcePolicy
     from host_policy.train.export import export_run
 
-    cfg = PolicyConfig(**TINY) if size == "tiny" else PolicyConfig()
+    from host_policy.model.config import Fusion
+    cfg = PolicyConfig(**TINY, variant=Fusion[variant]) if size == "tiny" else PolicyConfig(variant=Fusion[variant])
     torch.manual_seed(seed)
     pol = randomize_weights(TaoForcePolicy(cfg), seed)
     with torch.no_grad():  # velocity heads scaled so that the chunk stays O(1) in normalised units (about the
@@ -76,7 +78,7 @@ def export_untrained(out_dir: str, size: str = "tiny", seed: int = 0, name: str 
             head.weight.mul_(OUTPUT_SCALE)
             head.bias.mul_(OUTPUT_SCALE)
     os.makedirs(out_dir, exist_ok=True)
-    run = types.SimpleNamespace(name=name, control="force")
+    run = types.SimpleNamespace(name=name, control=control)
     manifest = {"name": name, "untrained": True, "seed": seed, "size": size, "model": dataclasses.asdict(cfg)}
     stats = synthetic_stats(seed)
     if q_centre is not None:
