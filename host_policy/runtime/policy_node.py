@@ -55,6 +55,10 @@ KEEP_FRAMES = 16  # frames kept per camera
 RECV_BUF_BYTES = 4 << 20  # the inputs' socket receive buffer (capped by net.core.rmem_max)
 
 
+# The gripper column's physical range (the firmware refuses a chunk outside 0 .. TAO_CHUNK_GRIPPER_MAX_M, refproc.h):
+# a regressed opening a hair below 0 means "closed", not a chunk to throw away with its joint targets.
+GRIPPER_MAX_M = 0.2
+
 # A chunk must last from its request until the next chunk is in: one request per 6 states (198 ms) plus the
 # firmware's policy latency (--policy-latency-ms, default 50 ms). The training's tiny preset (K = 4, 133 ms) is
 # for offline tests only.
@@ -240,7 +244,7 @@ class LearnedPolicy(Policy):
             raise NoChunk("output: the network produced non-finite values")
         return Prediction(q_target=c.q_target, wrench_d=c.wrench_d, p_contact=executed_p_contact(self.bundle.control,
                                                                                                   c.p_contact),
-                          gripper=c.gripper)
+                          gripper=np.clip(c.gripper, 0.0, GRIPPER_MAX_M))
 
 
 def executed_p_contact(control: str, p_contact: float) -> float:
