@@ -154,7 +154,13 @@ def run_trial(p: dict, workdir: str, keep_logs: bool = False) -> dict:
             "reason": oc["reason"] or st.get("reason", ""), "value": oc["value"], "criterion": oc["criterion"],
             "faults": oc["faults"], "contact_fraction": oc["contact_fraction"], "conditions": oc["conditions"],
             "contact_s": m.get("contact_s"), "force_peak_N": m.get("force_peak_N"), "chunks": node.get("chunks"), "no_chunk": node.get("no_chunk"),
-            "latency_ms": node.get("latency_ms"), "wall_s": st.get("wall_s"), "digest": s.get("digest")}
+            "latency_ms": node.get("latency_ms"), "wall_s": st.get("wall_s"), "digest": s.get("digest"),
+            "watchdog": next((e for e in s.get("events", []) if WATCHDOG_TEXT in e), None)}
+
+
+# The firmware's lockstep chunk watchdog fired (the node answered a request late or never: a refused observation,
+# a dead node): the rest of that trial ran on the firmware's own clock, not as a function of its seed.
+WATCHDOG_TEXT = "no chunk from the policy within --chunk-wait-ms"
 
 
 def run_trial_keep_logs(p: dict, workdir: str) -> dict:
@@ -189,6 +195,7 @@ class Cell:
     errors: int = 0  # trials that did not run through (counted as failures: the task was not done)
     na: bool = False
     failures: dict = dataclasses.field(default_factory=dict)  # failure code -> count
+    watchdogs: int = 0  # trials in which the firmware's chunk watchdog fired (not a function of the seed after it)
 
     @property
     def rate(self) -> float:
@@ -211,6 +218,7 @@ def cells(methods: list[Method], tasks, settings, records: list[dict]) -> dict[t
         if c is None or c.na:
             continue
         c.trials += 1
+        c.watchdogs += int(bool(r["ok"] and r["result"].get("watchdog")))
         if r["ok"] and r["result"]["success"]:
             c.successes += 1
         else:
@@ -272,11 +280,11 @@ def table4_md(cs: dict, methods: list[Method], tasks=TABLE4_TASKS) -> str:
 
 def failure_md(cs: dict) -> str:
     """Per cell, the emulator's failure codes (what the issue note analyses)."""
-    lines = ["| method | task | setting | failures by code |", "|---|---|---|---|"]
+    lines = ["| method | task | setting | failures by code | chunk watchdog fired |", "|---|---|---|---|---|"]
     for c in cs.values():
-        if c.trials and c.failures:
+        if c.trials and (c.failures or c.watchdogs):
             lines.append(f"| {c.method} | {c.task} | {c.setting} | "
-                         + ", ".join(f"{k} ×{v}" for k, v in sorted(c.failures.items())) + " |")
+                         + ", ".join(f"{k} ×{v}" for k, v in sorted(c.failures.items())) + f" | {c.watchdogs} |")
     return "\n".join(lines) + "\n"
 
 
@@ -284,11 +292,11 @@ def write_cells_csv(cs: dict, path: str) -> None:
     with open(path, "w", newline="") as f:
         w = csv.writer(f)
         w.writerow(["method", "task", "setting", "successes", "trials", "rate_pct", "wilson_lo_pct",
-                    "wilson_hi_pct", "errors", "na", "failures"])
+                    "wilson_hi_pct", "errors", "watchdogs", "na", "failures"])
         for c in cs.values():
             lo, hi = c.ci if c.trials else (float("nan"), float("nan"))
             w.writerow([c.method, c.task, c.setting, c.successes, c.trials, f"{c.rate:.2f}", f"{lo:.2f}", f"{hi:.2f}",
-                        c.errors, int(c.na), json.dumps(c.failures, sort_keys=True)])
+                        c.errors, c.watchdogs, int(c.na), json.dumps(c.failures, sort_keys=True)])
 
 
 def plot_success(cs: dict, methods: list[Method], tasks, path: str, title: str) -> str:

@@ -16,7 +16,8 @@ from taohil import evaluate as ev
 
 @pytest.fixture(scope="module")
 def models(gen, tmp_path_factory):
-    """base (no force input), tao_force (F-FiLM) and base_forcectl, a few steps of the tiny preset."""
+    """base (no force input), tao_force (F-FiLM) and base_forcectl, a few steps of the tiny preset (for the
+    offline tables: their inputs are the recorded frames)."""
     out = str(tmp_path_factory.mktemp("eval_train"))
     run_suite(gen["inline"]["out"], out, preset="tiny", overrides=["optim.steps=4", "run.eval_every=2",
                                                                    "run.ckpt_every=2"],
@@ -78,13 +79,31 @@ def table_of(cache, out, methods, tasks, first=0, trials=1):
     return table, {r["key"]: (r["result"]["success"], r["result"]["digest"]) for r in recs}, recs
 
 
-def test_sweeps_on_the_same_seeds_give_the_same_table_and_a_resumed_one_equals_it(models, tmp_path):
-    methods = ev.find_methods([models], ["tao_force", "base"])
+@pytest.fixture(scope="module")
+def loop_models(tmp_path_factory):
+    """For the HIL trials: untrained tiny bundles centred on the pump's start pose (host_policy.runtime.untrained),
+    one with F-FiLM under force control, one without force input under position control. A few steps of training
+    leave a network whose chunks lie beyond the joint limits: the firmware rejects every one (rej_range) and its
+    lockstep chunk watchdog fires, so such trials are no function of their seed. The harness's counting, N/A rule
+    and caching do not depend on what the network learned."""
+    from host_policy.runtime.untrained import export_untrained, scene_q0
+    from taohil.episode import task_scene
+    out = str(tmp_path_factory.mktemp("eval_loop"))
+    q0 = scene_q0(task_scene("pump"))
+    export_untrained(out, "tiny", 0, "tao_force", q_centre=q0, variant="FFILM", control="force")
+    export_untrained(out, "tiny", 1, "base", q_centre=q0, variant="NOFORCE", control="position")
+    return out
+
+
+def test_sweeps_on_the_same_seeds_give_the_same_table_and_a_resumed_one_equals_it(loop_models, tmp_path):
+    methods = ev.find_methods([loop_models], ["tao_force", "base"])
+    assert [(m.fusion, m.control, m.force_input) for m in methods] == [("FFILM", "force", True),
+                                                                        ("NOFORCE", "position", False)]
     tasks = ("pump", "blind_box")
     table_a, digests_a, recs = table_of(str(tmp_path / "a"), str(tmp_path / "ra"), methods, tasks)
     assert len(recs) == 2 * 2 + 1 * 2 and all(r["ok"] for r in recs), [r.get("error") for r in recs]
-    for r in recs:  # every trial ran the policy node on its weights and was decided by the emulator
-        assert r["result"]["chunks"] > 0 and r["result"]["code"], r
+    for r in recs:  # every trial ran the policy node on its weights, in lockstep throughout, decided by the emulator
+        assert r["result"]["chunks"] > 0 and r["result"]["code"] and not r["result"]["watchdog"], r
     # interrupted after the pump's trials of one method, then resumed with the whole sweep
     table_of(str(tmp_path / "b"), str(tmp_path / "rb"), methods[1:], ("pump",))
     table_b, digests_b, recs_b = table_of(str(tmp_path / "b"), str(tmp_path / "rb"), methods, tasks)
