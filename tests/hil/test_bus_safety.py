@@ -261,14 +261,18 @@ def test_over_real_vcan_a_robot_estop_faults_the_firmware_and_the_command_follow
     on, off = (f"{fid:03X}##1{data.hex().upper()}" for fid, data in frames)
     scene = os.path.relpath(DEFAULT_SCENE, ROOT)
     fw = (f"tao_firmware --config {os.path.relpath(CONFIG, ROOT)} --can socketcan:vcan0 --lcm memq:// --no-sync-policy "
-          "--log $OUT/fw.lcmlog --quiet --telemetry-decimation 1 --sync-timeout-ms 5000 --feedback-timeout-ms 5000")
+          "--log $OUT/fw.lcmlog --telemetry-decimation 1 --sync-timeout-ms 5000 --feedback-timeout-ms 5000")
     sim = (f"tao_sim --scene {scene} --seed 4 --can socketcan:vcan0 --mode lockstep --lcm memq:// "
            "--lockstep-timeout-ms 10000 --quiet --cameras off")  # the VM has no Mesa (EGL)
-    cmd = (f"candump -L vcan0,001:7FF > $OUT/estop_fw.log & CD=$!; {fw} & FW=$!; sleep 1; {sim} & SIM=$!; "
-           f"sleep 6; cansend vcan0 {on}; sleep 4; cansend vcan0 {off}; sleep 3; kill -KILL $SIM; sleep 8; "
+    # After the kill: wait for the firmware's ROBOT_LINK fault event (its stderr, unbuffered) up to 90 s rather
+    # than a fixed time: the emulated VM runs far slower than real time when the host is loaded (a fixed 8 s
+    # missed it once in a full test run).
+    cmd = (f"candump -L vcan0,001:7FF > $OUT/estop_fw.log & CD=$!; {fw} 2> $OUT/fw.err & FW=$!; sleep 1; {sim} & SIM=$!; "
+           f"sleep 6; cansend vcan0 {on}; sleep 4; cansend vcan0 {off}; sleep 3; kill -KILL $SIM; "
+           "for i in $(seq 360); do grep -q ROBOT_LINK $OUT/fw.err && break; sleep 0.25; done; sleep 1; "
            "kill -TERM $FW; wait $FW; echo fw=$? > $OUT/fw.rc; kill $CD")
     files = [FIRMWARE, SIM, CONFIG, os.path.join(ROOT, scene), os.path.join(ROOT, "urdf")]
-    rc = run_in_vm.run(files, cmd, str(tmp_path / "vm"), timeout_s=240)
+    rc = run_in_vm.run(files, cmd, str(tmp_path / "vm"), timeout_s=300)
     console = open(tmp_path / "vm" / "console.log").read()[-3000:]
     assert rc == 0, console
     tel = telemetry(str(tmp_path / "vm" / "fw.lcmlog"))
@@ -279,7 +283,8 @@ def test_over_real_vcan_a_robot_estop_faults_the_firmware_and_the_command_follow
     assert np.max(np.abs(tel.q_cmd[stopped] - tel.q[stopped])) <= QUANT, "the command is where the arm is"
     lost = np.flatnonzero(tel.faults & FAULT_FEEDBACK_LOST)
     link = np.flatnonzero(tel.faults & FAULT_ROBOT_LINK)
-    assert lost.size and link.size, ("the watchdogs after the robot died", console)
+    fw_err = open(tmp_path / "vm" / "fw.err").read()[-2000:] if os.path.exists(tmp_path / "vm" / "fw.err") else ""
+    assert lost.size and link.size, ("the watchdogs after the robot died", fw_err, console)
     assert 178 <= tel.cycle[link[0]] - tel.cycle[lost[0]] <= 283, (tel.cycle[lost[0]], tel.cycle[link[0]])
     est = [re.search(r"001##\d([0-9A-F]{16})", ln) for ln in open(tmp_path / "vm" / "estop_fw.log")]
     pairs = [(int(m.group(1)[6:8], 16), int(m.group(1)[8:10], 16)) for m in est if m]  # bytes 3, 4: ACTIVE, REASON
