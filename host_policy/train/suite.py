@@ -13,7 +13,7 @@ import time
 from host_policy.model.bundle import side_paths
 
 from . import config as config_mod
-from .trainer import train
+from .trainer import commit_id, train
 
 SUITE = ("base", "tao_force", "depost", "fvlmoe", "base_ffilm", "base_forcectl")
 ROWS = (("val_act", "val act FM"), ("val_force_contact", "val force FM (contact)"),
@@ -27,6 +27,7 @@ def run_suite(data: str, out: str, preset: str | None = None, overrides=(), only
     if unknown:
         raise ValueError(f"--only: {sorted(unknown)} are not in the suite {SUITE}")
     cfgs = [config_mod.load(n, preset, overrides) for n in names]  # every config checked before any training
+    kw.setdefault("commit", commit_id())  # the code every variant is trained with: the tree at the suite's start
     t0 = time.time()
     results, demos = {}, None
     for cfg in cfgs:

@@ -224,10 +224,12 @@ def load_base(init_from: str, out_root: str) -> tuple[dict, dict, str]:
 def train(cfg: TrainConfig, data_root: str, out_root: str, *, init: str | None = None, resume: bool = True,
           stop_after: int | None = None, cache_dir: str | None = None, progress: bool = True,
           export: bool = True, parity: bool = True, device: str | None = None, command: str | None = None,
-          plots: bool = True, demos: DemoSet | None = None, log=print) -> RunResult:
+          plots: bool = True, demos: DemoSet | None = None, commit: str | None = None, log=print) -> RunResult:
     """Train one variant. stop_after: stop after that many steps as if interrupted (the schedule still spans
     cfg.optim.total_steps); a later call with resume=True continues. demos: the dataset already loaded (a suite
-    or a test reuses it; it must be data_root read with cfg.data.variants)."""
+    or a test reuses it; it must be data_root read with cfg.data.variants). commit: the code's commit for the
+    manifest (default: HEAD now, at the start: the tree may change while a long run trains)."""
+    commit = commit or commit_id()
     d = setup_distributed(device)
     torch.set_num_threads(cfg.run.threads)
     say = log if d.main else (lambda *a, **k: None)
@@ -392,7 +394,7 @@ def train(cfg: TrainConfig, data_root: str, out_root: str, *, init: str | None =
             from .export import export_run
             manifest = {
                 "name": cfg.name, "variant": cfg.model.variant.name, "stage": cfg.stage, "control": cfg.control,
-                "description": cfg.description, "seed": cfg.run.seed, "commit": commit_id(),
+                "description": cfg.description, "seed": cfg.run.seed, "commit": commit,
                 "command": command or " ".join(sys.argv),
                 "dataset": {"root": demos.root, "parts": [n for n, _ in demos.parts if n], "sha256": content_hash,
                             "train_episodes": len(train_eps),
