@@ -130,6 +130,15 @@ def divergence(demos, trajs: list[Trajectory], k: int) -> tuple[int, dict]:
     return d, route
 
 
+def nearer_route(chunk: np.ndarray, route: dict, cls: bool) -> bool:
+    """The chunk's joint-2 motion is nearer (MSE) the class `cls` route's than the other's, both taken relative to
+    their first frame: episodes differ in joint 2 by a few centiradians where the routes are still together, so
+    absolute values would judge the offset rather than where the chunk heads."""
+    rel = chunk - chunk[0]
+    d = {c: float(np.mean((rel - (route[c] - route[c][0])) ** 2)) for c in (False, True)}
+    return d[cls] < d[not cls]
+
+
 def counterfactual_obs(fr: Frames, own_row: int, other_row: int) -> dict:
     """The observation at own_row with the force signature (current wrench and the wrench history) of other_row:
     vision, state and instruction stay the trajectory's own."""
@@ -142,8 +151,8 @@ def counterfactual_obs(fr: Frames, own_row: int, other_row: int) -> dict:
 def table1(bundle, fr: Frames, n: int = 20) -> dict:
     """Per trajectory: the joint-2 chunk at the anchor under the factual and the swapped force signature (each
     empty trajectory paired with the full one of the same rank, and back); trajectory error = MSE [rad^2] of the
-    chunk's joint 2 vs the trajectory's recorded actions; flipped = the counterfactual chunk nearer (MSE) to the
-    other class's route than to its own."""
+    chunk's joint 2 vs the trajectory's recorded actions; flipped = the counterfactual chunk's motion nearer the
+    other class's route than its own (nearer_route)."""
     k = bundle.cfg.chunk_k
     trajs = trajectories(fr.demos, n)
     d, route = divergence(fr.demos, trajs, k)
@@ -159,9 +168,8 @@ def table1(bundle, fr: Frames, n: int = 20) -> dict:
         cf = fr.predict(counterfactual_obs(fr, r_own, r_other), own.seed, r_own).q_target[:, JOINT2]
         rows.append({"seed": own.seed, "full": own.full, "paired_seed": other.seed, "anchor_row": r_own,
                      "err_factual": float(np.mean((fact - gt) ** 2)), "err_counterfactual": float(np.mean((cf - gt) ** 2)),
-                     "flipped": bool(np.mean((cf - route[not own.full]) ** 2) < np.mean((cf - route[own.full]) ** 2)),
-                     "factual_on_own_route": bool(np.mean((fact - route[own.full]) ** 2)
-                                                  < np.mean((fact - route[not own.full]) ** 2)),
+                     "flipped": nearer_route(cf, route, not own.full),
+                     "factual_on_own_route": nearer_route(fact, route, own.full),
                      "gt": gt.tolist(), "factual": fact.tolist(), "counterfactual": cf.tolist()})
     out = {"method": bundle.name, "fusion": bundle.cfg.variant.name, "anchor_offset_frames": d, "rows": rows,
            "route_empty": route[False].tolist(), "route_full": route[True].tolist()}
@@ -188,8 +196,8 @@ def table1_md(results: list[dict]) -> str:
                          f"**{c['flip_rate_pct']:.0f} %** | {p[1]:.4f} | {p[2]:.0f} % |")
     lines.append(f"\nAnchor: the grasp + {results[0]['anchor_offset_frames']} frames (where the full and empty mean "
                  f"joint-2 routes part by > {DIVERGE_RAD} rad); error: MSE of the {len(results[0]['rows'][0]['gt'])}-frame "
-                 "joint-2 chunk against the trajectory's recorded actions; flip: the swapped-force chunk nearer the "
-                 "other class's route. Factual chunks on their own route: " +
+                 "joint-2 chunk against the trajectory's recorded actions; flip: the swapped-force chunk's motion (relative "
+                 "to its first frame) nearer the other class's mean route than its own. Factual chunks on their own route: " +
                  ", ".join(f"{FUSION_TITLE.get(r['fusion'], r['fusion'])} {r['empty']['factual_on_own_route_pct']:.0f} % "
                            f"empty / {r['full']['factual_on_own_route_pct']:.0f} % full" for r in results) + ".")
     return "\n".join(lines) + "\n"
@@ -227,43 +235,63 @@ def plot_table1(results: list[dict], path: str) -> str:
 
 
 # ---------------------------------------------------------------------------- Table II: force prediction
-def table2(bundle, fr: Frames, seed: int = 0, anchors: int = ANCHORS_PER_EPISODE) -> dict:
-    """Every frame of every held-out episode through the bundle: p_c and the first frame of the desired-force
-    chunk; anchors drawn uniformly (a generator seeded by `seed`) from each episode's frames with p_c >= 0.8;
-    MSE of (Fx, Fy, Fz) [N^2] and (Tx, Ty, Tz) [Nm^2] against the recorded wrench at the anchor (the training's
-    force target F*_t)."""
-    rng = np.random.default_rng(seed)
+def table2_predict(bundle, fr: Frames) -> dict:
+    """Every frame of every held-out episode through the bundle: its p_c and the first frame of its desired-force
+    chunk, beside the recorded wrench (the training's force target F*_t) and the emulator's contact label."""
     w = fr.f["observation.wrench"]
-    eps, err_f, err_t = [], [], []
+    eps = []
     for e in fr.demos.episodes:
         rows = np.arange(e.start, e.start + e.length)
         p, f0 = np.zeros(len(rows)), np.zeros((len(rows), 6))
         for i, r in enumerate(rows):
             c = fr.predict(fr.obs(int(r)), int(e.record["seed"]), int(r))
             p[i], f0[i] = c.p_contact, c.wrench_d[0]
-        cand = np.flatnonzero(p >= P_CONTACT_ANCHOR)
-        pick = np.sort(rng.choice(cand, size=min(anchors, len(cand)), replace=False)) if len(cand) else cand
-        err_f += list(np.mean((f0[pick, :3] - w[rows[pick], :3]) ** 2, axis=1))
-        err_t += list(np.mean((f0[pick, 3:] - w[rows[pick], 3:]) ** 2, axis=1))
-        eps.append({"seed": int(e.record["seed"]), "frames": len(rows), "anchors": len(pick),
-                    "p_contact": p.tolist(), "force_pred": f0.tolist(), "force_gt": w[rows].tolist(),
-                    "contact": fr.f["contact"][rows].astype(float).tolist(), "anchor_frames": pick.tolist()})
-    return {"method": bundle.name, "fusion": bundle.cfg.variant.name, "anchors": len(err_f),
-            "force_mse": float(np.mean(err_f)) if err_f else float("nan"),
-            "torque_mse": float(np.mean(err_t)) if err_t else float("nan"), "episodes": eps}
+        eps.append({"seed": int(e.record["seed"]), "frames": len(rows), "p_contact": p.tolist(),
+                    "force_pred": f0.tolist(), "force_gt": w[rows].tolist(),
+                    "contact": fr.f["contact"][rows].astype(float).tolist()})
+    return {"method": bundle.name, "fusion": bundle.cfg.variant.name, "episodes": eps}
+
+
+def table2(results: list[dict], seed: int = 0, anchors: int = ANCHORS_PER_EPISODE) -> list[dict]:
+    """Anchors drawn uniformly (a generator seeded by `seed`) from each episode's frames where the F-FiLM model
+    (TAO-Force: the method the protocol is defined on) predicts p_c >= 0.8, the same anchors for every method, so
+    that with and without F-FiLM are compared on the same frames (a network without force input may never reach
+    0.8 itself: its own p_c is kept beside). MSE of (Fx, Fy, Fz) [N^2] and (Tx, Ty, Tz) [Nm^2] of the chunk's
+    first frame against the recorded wrench at the anchor."""
+    ref = next((r for r in results if r["fusion"] == "FFILM"), results[0])
+    rng = np.random.default_rng(seed)
+    picks = []
+    for ep in ref["episodes"]:
+        cand = np.flatnonzero(np.array(ep["p_contact"]) >= P_CONTACT_ANCHOR)
+        picks.append(np.sort(rng.choice(cand, size=min(anchors, len(cand)), replace=False)) if len(cand) else cand)
+    out = []
+    for r in results:
+        err_f, err_t, own = [], [], []
+        for ep, pick in zip(r["episodes"], picks):
+            f0, gt = np.array(ep["force_pred"]), np.array(ep["force_gt"])
+            err_f += list(np.mean((f0[pick, :3] - gt[pick, :3]) ** 2, axis=1))
+            err_t += list(np.mean((f0[pick, 3:] - gt[pick, 3:]) ** 2, axis=1))
+            ep["anchor_frames"], ep["anchors"] = pick.tolist(), len(pick)
+            own.append(float(np.mean(np.array(ep["p_contact"]) >= P_CONTACT_ANCHOR)))
+        out.append(dict(r, anchors=len(err_f), anchors_from=ref["method"],
+                        force_mse=float(np.mean(err_f)) if err_f else float("nan"),
+                        torque_mse=float(np.mean(err_t)) if err_t else float("nan"),
+                        own_p_ge_08_fraction=float(np.mean(own)) if own else 0.0))
+    return out
 
 
 def table2_md(results: list[dict]) -> str:
-    lines = ["| Method | Force MSE [N²] | Torque MSE [N²m²] | anchors | paper: force | paper: torque |",
-             "|---|---|---|---|---|---|"]
+    lines = ["| Method | Force MSE [N²] | Torque MSE [N²m²] | anchors | frames with own p_c ≥ 0.8 | paper: force | "
+             "paper: torque |", "|---|---|---|---|---|---|---|"]
     for r in results:
         label = "w/ F-FiLM" if r["fusion"] == "FFILM" else "w/o F-FiLM"
         p = PAPER_TABLE2[label]
-        lines.append(f"| {label} (`{r['method']}`) | {r['force_mse']:.3f} | {r['torque_mse']:.4f} | {r['anchors']} | "
-                     f"{p[0]:.3f} | {p[1]:.3f} |")
+        lines.append(f"| {label} (`{r['method']}`) | {r['force_mse']:.3f} | {r['torque_mse']:.5f} | {r['anchors']} | "
+                     f"{100 * r['own_p_ge_08_fraction']:.0f} % | {p[0]:.3f} | {p[1]:.3f} |")
     lines.append(f"\nAnchors: up to {ANCHORS_PER_EPISODE} per held-out episode, drawn uniformly from the frames where "
-                 f"the method's own predicted contact probability is ≥ {P_CONTACT_ANCHOR}; the prediction is the first "
-                 "frame of the desired-force chunk, the truth the recorded compensated wrist wrench at that frame.")
+                 f"`{results[0]['anchors_from']}` predicts a contact probability ≥ {P_CONTACT_ANCHOR}, the same for "
+                 "every row; the prediction is the first frame of the desired-force chunk, the truth the recorded "
+                 "compensated wrist wrench at that frame.")
     return "\n".join(lines) + "\n"
 
 

@@ -438,7 +438,9 @@ def offline(which: str, a, command: str, log=print) -> dict:
     for m in methods:
         bundle = TrainedPolicy.load(m.path, backend="c")
         fr = off.Frames(root, bundle, os.path.join(a.cache, "image_cache"))
-        results.append(off.table1(bundle, fr, a.trajectories) if which == "table1" else off.table2(bundle, fr))
+        results.append(off.table1(bundle, fr, a.trajectories) if which == "table1" else off.table2_predict(bundle, fr))
+    if which == "table2":
+        results = off.table2(results)
     wall = time.monotonic() - t0
     title = {"table1": "Table I — counterfactual force injection (Blind Box Sorting, held-out, emulated)",
              "table2": "Table II — contact-force prediction (Peeling Cucumber, held-out, emulated)"}[which]

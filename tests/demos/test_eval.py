@@ -146,14 +146,19 @@ def test_the_counterfactual_swaps_the_force_signature_and_nothing_else(gen, mode
     assert "Flip rate" in md and off.plot_table1([res], str(tmp_path / "fig3.png"))
 
 
-def test_force_prediction_anchors_lie_where_the_model_predicts_contact(gen, models, tmp_path):
-    res = []
+def test_force_prediction_anchors_lie_where_the_f_film_model_predicts_contact_the_same_for_both(gen, models, tmp_path):
+    preds = []
     for name in ev.TABLE2_METHODS:
         bundle = TrainedPolicy.load(os.path.join(models, f"{name}.taow"), backend="c")
         fr = off.Frames(os.path.join(gen["inline"]["out"], "peel"), bundle, str(tmp_path / "img"))
-        r = off.table2(bundle, fr, seed=0, anchors=5)
-        for ep in r["episodes"]:
-            p = np.array(ep["p_contact"])
+        preds.append(off.table2_predict(bundle, fr))
+    res = off.table2(preds, seed=0, anchors=5)
+    ref = next(r for r in res if r["fusion"] == "FFILM")
+    for r in res:
+        assert r["anchors_from"] == ref["method"]
+        for ep, ep_ref in zip(r["episodes"], ref["episodes"]):
+            p = np.array(ep_ref["p_contact"])
+            assert ep["anchor_frames"] == ep_ref["anchor_frames"]          # the same frames for every method
             assert ep["anchors"] == min(5, int(np.sum(p >= off.P_CONTACT_ANCHOR)))
             assert np.all(p[ep["anchor_frames"]] >= off.P_CONTACT_ANCHOR)
         # the MSE is over the anchors' first chunk frames against the recorded wrench
@@ -163,7 +168,14 @@ def test_force_prediction_anchors_lie_where_the_model_predicts_contact(gen, mode
         assert r["anchors"] == len(flat)
         if len(flat):
             assert r["force_mse"] == pytest.approx(float(np.mean(flat)), rel=1e-9)
-        res.append(r)
     assert {r["fusion"] for r in res} == {"NOFORCE", "FFILM"}
     json.dumps(res)  # the results file is plain JSON
     assert "w/ F-FiLM" in off.table2_md(res)
+
+
+def test_a_chunk_is_judged_by_where_it_heads_not_by_its_offset():
+    t = np.arange(16) / 15.0
+    route = {False: -0.77 + 0.15 * t, True: -0.79 - 0.15 * t}     # empty rises, full falls
+    rising_low = -0.85 + 0.1 * t                                   # below both routes, but rising
+    assert off.nearer_route(rising_low, route, False) and not off.nearer_route(rising_low, route, True)
+    assert off.nearer_route(-0.70 - 0.1 * t, route, True)          # above both, falling: the full route
