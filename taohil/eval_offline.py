@@ -40,7 +40,11 @@ def heldout(task: str, n: int, cache: str, *, balanced: bool = False, workers=No
     """The held-out demonstration dataset of `task` with at least `n` recorded episodes (its root). balanced: at
     least n/2 full and n/2 empty cans (Blind Box Sorting), recording n/2 more seeds at a time, up to 4 n."""
     out = os.path.join(cache, f"heldout_{task}")
-    m = n
+    size_file = os.path.join(out, "heldout_size.json")  # how many seeds it took last time (balanced): start there,
+    m = n                                                # not re-encode the dataset at each smaller size again
+    if balanced and os.path.exists(size_file):
+        with open(size_file) as f:
+            m = max(n, min(4 * n, int(json.load(f).get(str(n), n))))
     while True:
         demos_mod.make_demos([task], m, out, first_seed=HELDOUT_FIRST, workers=workers, address=address,
                              progress=progress)
@@ -50,6 +54,8 @@ def heldout(task: str, n: int, cache: str, *, balanced: bool = False, workers=No
         from host_policy.data.dataset import DemoSet
         counts = np.bincount([int(is_full(e.record)) for e in DemoSet(root, log=lambda _: None).episodes], minlength=2)
         if counts.min() >= n // 2:
+            with open(size_file, "w") as f:
+                json.dump({str(n): m}, f)
             return root
         if m >= 4 * n:
             raise RuntimeError(f"{task}: {counts[1]} full and {counts[0]} empty cans in {m} held-out episodes; "

@@ -148,7 +148,7 @@ def run_trial(p: dict, workdir: str, keep_logs: bool = False) -> dict:
     st, oc = s["status"], s.get("outcome")
     if oc is None:
         raise RuntimeError(f"the trial has no task outcome (runner: {st.get('reason') or 'ok'})")
-    m = s.get("metrics", {}).get("right", {})
+    m = s.get("metrics", {}).get("RIGHT", {})  # hil_log's arm names
     node = s.get("policy_node", {})
     return {"success": bool(oc["success"]) and st["ok"], "ran_through": bool(st["ok"]), "code": oc["code"],
             "reason": oc["reason"] or st.get("reason", ""), "value": oc["value"], "criterion": oc["criterion"],
