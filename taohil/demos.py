@@ -27,7 +27,7 @@ import time
 import tomllib
 
 from . import episode, pool, seeds
-from .env import ROOT, build_dir, ensure_netns
+from .env import ROOT, hil_ready
 
 CONFIG = os.path.join(ROOT, "config", "demos.toml")
 DEFAULT_OUT = os.path.join(ROOT, "out", "demos")
@@ -363,12 +363,7 @@ def main(argv=None) -> int:
     ap.add_argument("--fresh", action="store_true", help="ignore the cache: record every episode again")
     ap.add_argument("--keep-logs", action="store_true", help="keep each run's LCM logs in the cache")
     a = ap.parse_args(argv)
-    if not a.address:
-        ensure_netns()  # the local Ray head and every episode's own namespace inside a private one
-    missing = [p for p in (os.path.join(build_dir(), "firmware", "tao_firmware"),
-                           os.path.join(build_dir(), "sim_ode", "tao_sim")) if not os.path.exists(p)]
-    if missing:
-        print("make_demos: not built: " + ", ".join(missing) + " (make build)", file=sys.stderr)
+    if not hil_ready("make_demos", a.address):
         return 2
     s = make_demos(a.tasks, a.episodes, a.out, first_seed=a.first_seed, variant=a.variant, workers=a.workers,
                    address=a.address,

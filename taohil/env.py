@@ -46,6 +46,19 @@ def ensure_netns() -> None:
     os.execv("/bin/bash", ["bash", str(ROOT / "scripts" / "netns.sh"), sys.executable] + sys.orig_argv[1:])
 
 
+def hil_ready(prog: str, address: str | None = None) -> bool:
+    """What a front end that runs HIL episodes needs before it starts: a private network namespace for its local
+    Ray head and episodes (re-exec, unless it joins a cluster at `address`) and the built emulator and firmware.
+    False (after saying what is missing on stderr) when they are not built."""
+    if not address:
+        ensure_netns()
+    missing = [str(p) for p in (build_dir() / "firmware" / "tao_firmware", build_dir() / "sim_ode" / "tao_sim")
+               if not p.exists()]
+    if missing:
+        print(f"{prog}: not built: " + ", ".join(missing) + " (make build)", file=sys.stderr)
+    return not missing
+
+
 def fresh_netns(argv: list[str]) -> tuple[list[str], dict]:
     """(argv, env) that run `argv` in a network namespace of its own, also from inside one: parallel episodes
     (taohil.pool) must never hear each other's LCM or udp CAN traffic. scripts/netns.sh nests a new namespace

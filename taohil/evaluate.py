@@ -497,7 +497,7 @@ def main(argv=None) -> int:
     import shlex
     import sys
 
-    from .env import build_dir, ensure_netns
+    from .env import hil_ready
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0], epilog=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("table", choices=("table1", "table2", "table3", "table4", "all"))
@@ -518,12 +518,7 @@ def main(argv=None) -> int:
     a = ap.parse_args(argv)
     if a.trials < 1 or a.trajectories < 2 or a.trajectories % 2 or a.peel_episodes < 1:
         ap.error("--trials >= 1, --trajectories even and >= 2, --peel-episodes >= 1")
-    if not a.address:
-        ensure_netns()  # the local Ray head and every trial's own namespace inside a private one
-    missing = [p for p in (os.path.join(build_dir(), "firmware", "tao_firmware"),
-                           os.path.join(build_dir(), "sim_ode", "tao_sim")) if not os.path.exists(p)]
-    if missing:
-        print("eval: not built: " + ", ".join(missing) + " (make build)", file=sys.stderr)
+    if not hil_ready("eval", a.address):
         return 2
     os.makedirs(a.out, exist_ok=True)
     command = "tools/eval.py " + " ".join(shlex.quote(x) for x in (argv if argv is not None else sys.argv[1:]))
