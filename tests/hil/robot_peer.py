@@ -205,7 +205,9 @@ def drive_realtime(tmp_path, bus_spec: str, periods: int, sync_gap: tuple[int, i
     periods from period 100 (sine_chunk's `amp`, `freq_hz`, `frames`). The peer is the robot: at the start of period k it applies the newest
     JOINT_CMD that answered period k-1 (CMD_CYCLE), else it keeps the setpoint it applied (a command that came
     late or for another period is dropped). Returns (CLOCK_MONOTONIC [us] of the last SYNC sent before the gap,
-    firmware log path, firmware output, the setpoint applied in each period [periods x 7])."""
+    firmware log path, firmware output, the setpoint applied in each period [periods x 7], and every POSITION
+    command the firmware sent, late or not, keyed by the period it answered (CMD_CYCLE unwrapped to the newest
+    period before it arrived): what the firmware decided, free of this peer's own lateness)."""
     log = os.path.join(str(tmp_path), "firmware.lcmlog")
     fw = subprocess.Popen([FIRMWARE, "--config", CONFIG, "--can", bus_spec, "--realtime", "--rt-priority", "0",
                            "--quiet", "--telemetry-decimation", "1", "--log", log],
@@ -214,6 +216,7 @@ def drive_realtime(tmp_path, bus_spec: str, periods: int, sync_gap: tuple[int, i
     lc = lcm.LCM(LCM_URL) if chunk_every else None
     last_sync_us = None
     applied = [list(HOME)]
+    sent: dict[int, list[float]] = {}
     try:
         time.sleep(0.5)
         t0 = time.monotonic_ns()
@@ -224,8 +227,14 @@ def drive_realtime(tmp_path, bus_spec: str, periods: int, sync_gap: tuple[int, i
             answer = None  # what the firmware sent during period k-1 that answers it
             while (msg := peer.bus.recv(0.0)) is not None:
                 _, name, sig = peer.rx.decode(msg.arbitration_id, bytes(msg.data), msg.is_fd)
-                if name == "JOINT_CMD" and sig and sig["CMD_CYCLE"] == ((k - 1) & 0xFF) and k > 0:
-                    answer = [sig[f"Q_CMD_J{j + 1}"] for j in range(7)] if sig["CMD_MODE"] == CMD_POSITION else None
+                if name != "JOINT_CMD" or not sig or k == 0:
+                    continue
+                q_cmd = [sig[f"Q_CMD_J{j + 1}"] for j in range(7)] if sig["CMD_MODE"] == CMD_POSITION else None
+                answered = (k - 1) - (((k - 1) - sig["CMD_CYCLE"]) & 0xFF)
+                if q_cmd is not None:
+                    sent.setdefault(answered, q_cmd)
+                if answered == k - 1:
+                    answer = q_cmd
             if k > 0:
                 applied.append(answer if answer is not None else applied[-1])
             peer.q = list(applied[-1])  # ideal servo
@@ -246,4 +255,4 @@ def drive_realtime(tmp_path, bus_spec: str, periods: int, sync_gap: tuple[int, i
         peer.close()
         fw.terminate()
         out, _ = fw.communicate(timeout=30)
-    return last_sync_us, log, out, np.array(applied)
+    return last_sync_us, log, out, np.array(applied), sent

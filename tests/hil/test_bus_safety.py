@@ -222,7 +222,7 @@ def test_in_real_time_a_lost_sync_faults_the_firmware_within_its_watchdog(tmp_pa
     (IO_SYNC_TIMEOUT_CYCLES), i.e. about 11 ms after the last one (measured 11.6-12.1 ms; 36.7 ms once at load 26:
     a Python peer and a SCHED_OTHER firmware on this shared 2-core machine). Asserted: inside the gap (< 90 ms),
     not before 10 cycles. Before, nothing noticed it for the whole 100 ms."""
-    last_sync_us, log, text, _ = drive_realtime(tmp_path, bus(6), 1200, (800, 900))
+    last_sync_us, log, text, _, _ = drive_realtime(tmp_path, bus(6), 1200, (800, 900))
     tel = telemetry(log)
     t_us = np.round(tel.t * 1e6).astype(np.int64)
     hit = np.flatnonzero((tel.faults & FAULT_ROBOT_LINK) != 0)
@@ -297,34 +297,36 @@ def test_over_real_vcan_a_robot_estop_faults_the_firmware_and_the_command_follow
 SILENCES = tuple((a, a + 7) for a in (900, 1250, 1600, 1950, 2300))   # 7 periods of bus silence each
 
 
-def test_after_a_short_real_time_silence_the_setpoint_the_robot_applies_steps_within_the_bound(tmp_path):
+def test_after_a_short_real_time_silence_the_firmwares_next_command_steps_within_the_bound(tmp_path):
     """Real time, the peer the robot (it applies the command that answered its period, else keeps its setpoint):
     the bus falls silent for 7 periods (below the 10-cycle SYNC watchdog) five times while the arm follows a sine
     chunk stream at up to 1.57 rad/s. The firmware's commands during a silence carry a cycle the robot has left and
-    are dropped; the firmware holds its command on those cycles (TAO_ROBOT_SYNC_GAP), so the first setpoint the
-    robot applies after the silence is within one limiter step (qd_max dt, + the bus's 1e-5 rad rounding) of the
-    one it applied before, plus one step the robot may have missed by itself just before or after it (this Python
-    peer and a SCHED_OTHER firmware on a shared 2-core machine: an answer now and then arrives after the period it
-    answers; a firmware cycle that ran late covers 2 ms): 2 limiter steps. Before, the command moved on meanwhile:
+    are dropped; the firmware holds its command on those cycles (TAO_ROBOT_SYNC_GAP), so its answer to the first
+    SYNC after the silence is within one limiter step (qd_max dt, + the bus's 1e-5 rad rounding) of its answer to
+    the last SYNC before it, plus one step for a firmware cycle that ran late and covers 2 ms (SCHED_OTHER on a
+    shared 2-core machine): 2 limiter steps. Measured on the commands as the firmware sent them (CMD_CYCLE), not on
+    what this Python peer managed to apply on time: under CI load the peer itself runs behind for tens of periods
+    and drops the answers it reads late, which says nothing about the firmware. Before, the command moved on meanwhile:
     8 steps of the reference (> 6.9 mrad on the silences checked; 11 mrad after 10 ms in the issue). Asserted on
     the silences during which the reference moved by more than 3 limiter steps (the arm was moving), at least two
     of the five; no fault."""
     dt = config()["global"]["dt"]
     bound = np.array(config()["common"]["safety"]["qd_max"]) * dt + QUANT
     amp, hz = 0.2, 1.25   # 1.57 rad/s, 12.3 rad/s^2: within the limits; 16-frame chunks (2/3 of a period)
-    _, log, text, applied = drive_realtime(tmp_path, bus(8), 2600, silences=SILENCES, chunk_every=200, amp=amp,
-                                           freq_hz=hz, frames=16)
+    _, log, text, _, sent = drive_realtime(tmp_path, bus(8), 2600, silences=SILENCES, chunk_every=200,
+                                                 amp=amp, freq_hz=hz, frames=16)
     tel = telemetry(log)
     checked = 0
     for a, b in SILENCES:
-        before = applied[a - 1]                                 # applied in the last period before the silence
-        after = next(applied[k] for k in range(b, b + 50) if np.any(applied[k] != applied[b - 1]))
+        assert a - 1 in sent and any(k in sent for k in range(b, b + 10)), (a, b, "no answer around the silence")
+        before = np.array(sent[a - 1])                          # the answer to the last SYNC before the silence
+        after = np.array(next(sent[k] for k in range(b, b + 10) if k in sent))   # ... to the first after it
         # the chunks' sine (robot_peer.sine_chunk, period k at k ms) over the silence
         moved = amp * abs(np.sin(2 * np.pi * hz * (b - 1) / 1000) - np.sin(2 * np.pi * hz * (a - 1) / 1000))
         if moved > 3 * bound.max():
             checked += 1
             step = np.abs(after - before)
-            assert np.all(step <= 2 * bound), f"silence [{a}, {b}): applied step {step.max() * 1e3:.2f} mrad " \
+            assert np.all(step <= 2 * bound), f"silence [{a}, {b}): command step {step.max() * 1e3:.2f} mrad " \
                                            f"(the reference moved {moved * 1e3:.1f} mrad)"
     assert checked >= 2, f"the arm moved during only {checked} of the silences"
     assert not np.any(tel.faults & FAULT_ROBOT_LINK), "a silence below the watchdog is no fault"
