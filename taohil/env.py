@@ -10,6 +10,7 @@ bindings of the build :func:`build_dir` names, so ``TAO_BUILD_DIR`` selects them
 from __future__ import annotations
 
 import os
+import subprocess
 import sys
 import sysconfig
 from pathlib import Path
@@ -21,6 +22,18 @@ DEFAULT_BUILD = ROOT / "build" / "release"
 LCM_URL = "udpm://239.255.76.67:7667?ttl=0"
 NETNS_ENV = "TAO_IN_NETNS"  # set to 1 by scripts/netns.sh
 LCMTYPES_PTH = "tao_lcmtypes.pth"
+
+
+def commit_id() -> str:
+    """The code a result was made with: HEAD of the repository, "-dirty" if tracked files differ from it;
+    "unknown" outside a git checkout."""
+    def git(*args) -> str:
+        try:
+            return subprocess.run(["git", *args], cwd=ROOT, capture_output=True, text=True, check=True).stdout.strip()
+        except (OSError, subprocess.CalledProcessError):
+            return ""
+    head = git("rev-parse", "HEAD") or "unknown"
+    return head + ("-dirty" if git("status", "--porcelain", "--untracked-files=no") else "")
 
 
 def build_dir() -> Path:

@@ -18,11 +18,10 @@ import hashlib
 import json
 import math
 import os
-import subprocess
 import time
 
 from . import episode, pool, seeds
-from .env import ROOT
+from .env import ROOT, commit_id
 
 TASKS = ("blind_box", "peel", "pump", "wipe", "cut")  # the paper's column order (Table III)
 CONTACT_RICH = ("peel", "pump", "wipe", "cut")  # the average's tasks: all but Blind Box Sorting (Table III, dagger)
@@ -335,16 +334,6 @@ def plot_success(cs: dict, methods: list[Method], tasks, path: str, title: str) 
 
 
 # ------------------------------------------------------------------------------------------------ header
-def commit_id() -> str:
-    try:
-        rev = subprocess.run(["git", "rev-parse", "HEAD"], cwd=ROOT, capture_output=True, text=True).stdout.strip()
-        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=ROOT,
-                               capture_output=True, text=True).stdout.strip()
-        return rev + ("-dirty" if dirty else "") if rev else "unknown"
-    except OSError:
-        return "unknown"
-
-
 def header(title: str, command: str, methods: list[Method], extra: list[str] = ()) -> str:
     lines = [f"# {title}", "", f"- command: `{command}`", f"- commit: `{commit_id()}`",
              f"- date: {time.strftime('%Y-%m-%d %H:%M:%S %Z')}"]

@@ -22,7 +22,6 @@ import hashlib
 import json
 import math
 import os
-import subprocess
 import sys
 import time
 
@@ -34,6 +33,7 @@ from host_policy.data.dataset import DemoSet, TrainFrames, training_stats
 from host_policy.data.normalize import Stats
 from host_policy.data.observation import ObservationBuilder, ObservationSpec
 from host_policy.model.policy import TaoForcePolicy
+from taohil.env import commit_id
 
 from . import metrics
 from .config import TrainConfig
@@ -92,19 +92,6 @@ def lr_factor(step: int, cfg: TrainConfig) -> float:
         return (step + 1) / o.warmup_steps
     p = (step - o.warmup_steps) / max(1, o.total_steps - o.warmup_steps)
     return o.min_lr_ratio + (1.0 - o.min_lr_ratio) * 0.5 * (1.0 + math.cos(math.pi * min(1.0, p)))
-
-
-def _git(*args) -> str:
-    try:
-        return subprocess.run(["git", *args], capture_output=True, text=True, check=True,
-                              cwd=os.path.dirname(os.path.abspath(__file__))).stdout.strip()
-    except (OSError, subprocess.CalledProcessError):
-        return ""
-
-
-def commit_id() -> str:
-    head = _git("rev-parse", "HEAD") or "unknown"
-    return head + ("-dirty" if _git("status", "--porcelain", "--untracked-files=no") else "")
 
 
 def _sha256_file(path: str) -> str:

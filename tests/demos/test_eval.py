@@ -107,12 +107,11 @@ def test_sweeps_on_the_same_seeds_give_the_same_table_and_a_resumed_one_equals_i
     # interrupted after the pump's trials of one method, then resumed with the whole sweep
     table_of(str(tmp_path / "b"), str(tmp_path / "rb"), methods[1:], ("pump",))
     table_b, digests_b, recs_b = table_of(str(tmp_path / "b"), str(tmp_path / "rb"), methods, tasks)
-    # every pump trial bit-identical (the firmware record's digest), and so the table. The blind box's are not
-    # compared: its lockstep runs were seen to differ between two runs on a loaded machine (both ended not_sorted;
-    # suspected: the gripper's 100 Hz state taken as it arrives rather than per SYNC; open, see the issue note).
-    pump = {k: v for k, v in digests_a.items() if "/pump/" in k}
-    assert pump and {k: digests_b[k] for k in pump} == pump
-    assert {k: v[0] for k, v in digests_b.items()} == {k: v[0] for k, v in digests_a.items()}
+    # every trial bit-identical (the firmware record's digest: the gripper's 100 Hz state and command too, on the
+    # blind box), and so the table; the second sweep's trials also ran without the chunk watchdog (a wall-clock
+    # event: after it, a trial is no function of its seed)
+    assert all(not r["result"]["watchdog"] for r in recs_b if r["ok"]), [r["result"]["watchdog"] for r in recs_b]
+    assert digests_b == digests_a
     assert table_b == table_a
     md = open(tmp_path / "ra" / "table3.md").read()
     assert "N/A" in md and "paper: TAO-Force" in md and "sha256" in md
