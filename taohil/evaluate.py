@@ -181,7 +181,8 @@ def wilson(k: int, n: int, z: float = 1.959964) -> tuple[float, float]:
     d = 1.0 + z * z / n
     c = (p + z * z / (2 * n)) / d
     h = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / d
-    return max(0.0, c - h), min(1.0, c + h)
+    # exact at the ends (c + h is 1 for k = n, c - h is 0 for k = 0, but not in floating point)
+    return 0.0 if k == 0 else max(0.0, c - h), 1.0 if k == n else min(1.0, c + h)
 
 
 @dataclasses.dataclass
@@ -316,8 +317,8 @@ def plot_success(cs: dict, methods: list[Method], tasks, path: str, title: str) 
                 lo, hi = c.ci
                 xs.append(j + (i - (len(methods) - 1) / 2) * width)
                 ys.append(c.rate)
-                err[0].append(c.rate - lo)
-                err[1].append(hi - c.rate)
+                err[0].append(max(0.0, c.rate - lo))  # never negative: matplotlib refuses it
+                err[1].append(max(0.0, hi - c.rate))
             ax.bar(xs, ys, width, yerr=np.array(err), capsize=2, label=m.name)
         ax.set_xticks(range(len(tasks)))
         ax.set_xticklabels([TASK_TITLES[t].split()[0] for t in tasks], fontsize=8)

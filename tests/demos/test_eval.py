@@ -58,6 +58,9 @@ def test_wilson_intervals_match_the_closed_form():
     assert lo == 0.0 and abs(hi - 0.1135) < 5e-4
     lo, hi = ev.wilson(30, 30)
     assert hi == 1.0 and abs(lo - 0.8865) < 5e-4
+    # the interval holds its own rate at every size (4/4 gave hi = 1 - 1e-16 in floating point: a negative
+    # error bar, which matplotlib refuses)
+    assert all(ev.wilson(k, n)[0] <= k / n <= ev.wilson(k, n)[1] for n in range(1, 61) for k in range(n + 1))
 
 
 def test_the_average_is_over_the_four_contact_rich_tasks_weighted_equally():
