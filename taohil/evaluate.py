@@ -335,8 +335,9 @@ def plot_success(cs: dict, methods: list[Method], tasks, path: str, title: str) 
 
 
 # ------------------------------------------------------------------------------------------------ header
-def header(title: str, command: str, methods: list[Method], extra: list[str] = ()) -> str:
-    lines = [f"# {title}", "", f"- command: `{command}`", f"- commit: `{commit_id()}`",
+def header(title: str, command: str, methods: list[Method], extra: list[str] = (), commit: str | None = None) -> str:
+    """commit: the tree the results were made with, taken before anything was written (default: now)."""
+    lines = [f"# {title}", "", f"- command: `{command}`", f"- commit: `{commit or commit_id()}`",
              f"- date: {time.strftime('%Y-%m-%d %H:%M:%S %Z')}"]
     lines += [f"- weights `{m.name}`: `{os.path.relpath(m.path, ROOT)}` sha256 `{m.sha256}` "
               f"({m.fusion}, {m.control} control)" for m in methods]
@@ -344,16 +345,18 @@ def header(title: str, command: str, methods: list[Method], extra: list[str] = (
 
 
 def success_table(which: str, methods: list[Method], tasks, records: list[dict], out: str, command: str,
-                  trials: int, wall_s: float) -> dict:
+                  trials: int, wall_s: float, commit: str | None = None) -> dict:
     """results/<which>.md, .csv, _success.png from the trial records; the targets' verdicts in the .md."""
     cs = cells(methods, tasks, SETTINGS, records)
     title = {"table3": "Table III — success rates (emulated)", "table4": "Table IV — ablation (emulated)"}[which]
     body = table3_md(cs, methods, tasks) if which == "table3" else table4_md(cs, methods, tasks)
     verdicts = targets(cs, methods, tasks) if which == "table3" else []
-    extra = [f"- trials per cell: {trials} (evaluation seeds {seeds.EVAL.start}+); sweep wall time "
-             f"{wall_s / 60:.1f} min on this machine ({os.cpu_count()} cores)"]
+    episodes_s = sum(r["result"].get("wall_s") or 0.0 for r in records if r["ok"])
+    extra = [f"- trials per cell: {trials} (evaluation seeds {seeds.EVAL.start}+); the trials' episodes took "
+             f"{episodes_s / 60:.1f} min summed (each its own wall clock; run in parallel on this machine's "
+             f"{os.cpu_count()} cores); this call {wall_s / 60:.1f} min (trials in the cache are not run again)"]
     with open(os.path.join(out, f"{which}.md"), "w") as f:
-        f.write(header(title, command, methods, extra) + body + "\n" +
+        f.write(header(title, command, methods, extra, commit) + body + "\n" +
                 ("## Against the targets\n\n" + "\n".join(f"- {v}" for v in verdicts) + "\n\n" if verdicts else "") +
                 "## Failures (the emulator's codes)\n\n" + failure_md(cs))
     write_cells_csv(cs, os.path.join(out, f"{which}.csv"))
@@ -404,7 +407,7 @@ def sweep(which: str, a, command: str, log=print) -> dict:
     recs = run_trials(specs, a.cache, workers=a.workers, address=a.address, progress=not a.quiet,
                       keep_logs=a.keep_logs)
     wall = time.monotonic() - t0
-    res = success_table(which, methods, tasks, recs, a.out, command, a.trials, wall)
+    res = success_table(which, methods, tasks, recs, a.out, command, a.trials, wall, getattr(a, "commit", None))
     log(f"{which}: {len(specs)} trials in {wall / 60:.1f} min wall -> {os.path.join(a.out, which + '.md')}")
     for v in res["verdicts"]:
         log(f"  {v}")
@@ -438,7 +441,8 @@ def offline(which: str, a, command: str, log=print) -> dict:
     extra = [f"- held-out demonstrations: `{os.path.relpath(root, ROOT)}` (demo seeds from index "
              f"{off.HELDOUT_FIRST}; the default sets record from 0)", f"- wall time {wall / 60:.1f} min"]
     with open(os.path.join(a.out, f"{which}.md"), "w") as f:
-        f.write(header(title, command, methods, extra) + body + "\n" + table_verdicts(which, results))
+        f.write(header(title, command, methods, extra, getattr(a, "commit", None)) + body + "\n" +
+                table_verdicts(which, results))
     off.dump({"results": results}, os.path.join(a.out, f"{which}.json"))
     write_offline_csv(which, results, os.path.join(a.out, f"{which}.csv"))
     png = (off.plot_table1 if which == "table1" else off.plot_table2)(
@@ -510,6 +514,7 @@ def main(argv=None) -> int:
         ap.error("--trials >= 1, --trajectories even and >= 2, --peel-episodes >= 1")
     if not hil_ready("eval", a.address):
         return 2
+    a.commit = commit_id()  # before any results file is (re)written: writing them makes the tree dirty
     os.makedirs(a.out, exist_ok=True)
     command = "tools/eval.py " + " ".join(shlex.quote(x) for x in (argv if argv is not None else sys.argv[1:]))
     tables = ("table1", "table2", "table3", "table4") if a.table == "all" else (a.table,)
