@@ -317,8 +317,8 @@ def plot_success(cs: dict, methods: list[Method], tasks, path: str, title: str) 
                 lo, hi = c.ci
                 xs.append(j + (i - (len(methods) - 1) / 2) * width)
                 ys.append(c.rate)
-                err[0].append(max(0.0, c.rate - lo))  # never negative: matplotlib refuses it
-                err[1].append(max(0.0, hi - c.rate))
+                err[0].append(c.rate - lo)
+                err[1].append(hi - c.rate)
             ax.bar(xs, ys, width, yerr=np.array(err), capsize=2, label=m.name)
         ax.set_xticks(range(len(tasks)))
         ax.set_xticklabels([TASK_TITLES[t].split()[0] for t in tasks], fontsize=8)
@@ -407,7 +407,7 @@ def sweep(which: str, a, command: str, log=print) -> dict:
     recs = run_trials(specs, a.cache, workers=a.workers, address=a.address, progress=not a.quiet,
                       keep_logs=a.keep_logs)
     wall = time.monotonic() - t0
-    res = success_table(which, methods, tasks, recs, a.out, command, a.trials, wall, getattr(a, "commit", None))
+    res = success_table(which, methods, tasks, recs, a.out, command, a.trials, wall, a.commit)
     log(f"{which}: {len(specs)} trials in {wall / 60:.1f} min wall -> {os.path.join(a.out, which + '.md')}")
     for v in res["verdicts"]:
         log(f"  {v}")
@@ -441,7 +441,7 @@ def offline(which: str, a, command: str, log=print) -> dict:
     extra = [f"- held-out demonstrations: `{os.path.relpath(root, ROOT)}` (demo seeds from index "
              f"{off.HELDOUT_FIRST}; the default sets record from 0)", f"- wall time {wall / 60:.1f} min"]
     with open(os.path.join(a.out, f"{which}.md"), "w") as f:
-        f.write(header(title, command, methods, extra, getattr(a, "commit", None)) + body + "\n" +
+        f.write(header(title, command, methods, extra, a.commit) + body + "\n" +
                 table_verdicts(which, results))
     off.dump({"results": results}, os.path.join(a.out, f"{which}.json"))
     write_offline_csv(which, results, os.path.join(a.out, f"{which}.csv"))
