@@ -7,30 +7,43 @@
 /* y[t][o] = bias[o] + sum_i x[t][i] w[i][o] with leading dimensions (row strides) ldx, ldw, ldy.
  * Register-blocked: 4 rows x 16 columns of accumulators stay in registers while i runs, so each step is one load
  * of w per 16 columns and 64 multiply-adds; every sum runs over i in index order (defined, deterministic). */
-enum { MM_ROWS = 4, MM_COLS = 16 };
+enum { MM_ROWS = 4, MM_COLS = 16, MM_VEC = 8 };
+
+/* 8 floats as one value (GCC/Clang vector extension): a 256-bit register on AVX, two SSE/NEON registers
+ * elsewhere. Written with it, the block's 8 accumulators are named registers; as float arrays GCC kept them
+ * in registers only sometimes (a chunk of the shipped network, alternating runs on this machine: p50 8.4-9.4 ms
+ * as arrays, 4.5-7.3 ms like this, outputs bit for bit the same). aligned(4): loads and stores need no
+ * alignment. The arithmetic per element is the same as the scalar edge path's, so a sum does not depend on
+ * which path computed it. */
+typedef float vec8_t __attribute__((vector_size(MM_VEC * sizeof(float)), aligned(4)));
 
 /* The hot path: a full 4 x 16 block with fixed trip counts, accumulators in registers. */
 static void mm_block_full(const float *restrict x, size_t ldx, size_t in, const float *restrict w, size_t ldw,
                           const float *restrict bias, float *restrict y, size_t ldy) {
-  float acc0[MM_COLS], acc1[MM_COLS], acc2[MM_COLS], acc3[MM_COLS];
-  for (size_t j = 0; j < MM_COLS; j++) acc0[j] = acc1[j] = acc2[j] = acc3[j] = bias ? bias[j] : 0.0f;
+  /* Loads by memcpy, no helper returning a vector: without AVX that return would be an ABI question (-Wpsabi). */
+  vec8_t b0 = {0.0f}, b1 = {0.0f};
+  if (bias) {
+    memcpy(&b0, bias, sizeof b0);
+    memcpy(&b1, bias + MM_VEC, sizeof b1);
+  }
+  vec8_t a00 = b0, a01 = b1, a10 = b0, a11 = b1, a20 = b0, a21 = b1, a30 = b0, a31 = b1;
   const float *x1 = x + ldx, *x2 = x1 + ldx, *x3 = x2 + ldx;
   for (size_t i = 0; i < in; i++) {
-    const float *restrict wr = w + i * ldw;
-    const float a0 = x[i], a1 = x1[i], a2 = x2[i], a3 = x3[i];
-    for (size_t j = 0; j < MM_COLS; j++) {
-      acc0[j] += a0 * wr[j];
-      acc1[j] += a1 * wr[j];
-      acc2[j] += a2 * wr[j];
-      acc3[j] += a3 * wr[j];
-    }
+    vec8_t w0, w1;
+    memcpy(&w0, w + i * ldw, sizeof w0);
+    memcpy(&w1, w + i * ldw + MM_VEC, sizeof w1);
+    const float r0 = x[i], r1 = x1[i], r2 = x2[i], r3 = x3[i];
+    a00 += r0 * w0;
+    a01 += r0 * w1;
+    a10 += r1 * w0;
+    a11 += r1 * w1;
+    a20 += r2 * w0;
+    a21 += r2 * w1;
+    a30 += r3 * w0;
+    a31 += r3 * w1;
   }
-  for (size_t j = 0; j < MM_COLS; j++) {
-    y[j] = acc0[j];
-    y[ldy + j] = acc1[j];
-    y[2 * ldy + j] = acc2[j];
-    y[3 * ldy + j] = acc3[j];
-  }
+  const vec8_t acc[MM_ROWS][2] = {{a00, a01}, {a10, a11}, {a20, a21}, {a30, a31}};
+  for (size_t r = 0; r < MM_ROWS; r++) memcpy(y + r * ldy, acc[r], sizeof acc[r]);
 }
 
 /* Edge blocks (fewer rows or columns): the same sums in the same order, vectorised over the columns. */
