@@ -130,15 +130,21 @@ static void fit_poly(const tao_refproc_state_t *s, tao_refproc_joint_ref_t *r, c
     R[a][a] = nrm;
     for (int i = 0; i < n; ++i) V[i][a] /= nrm;
   }
-  for (int j = 0; j < TAO_KIN_NJ; ++j) {
-    double qty[TAO_REFPROC_MAX_DEGREE + 1];
-    for (int a = 0; a < m; ++a) {
-      double dot = 0.0;
-      for (int i = 0; i < n; ++i) dot += V[i][a] * c->q_target[k0 + i][j];
-      qty[a] = dot;
+  /* Q^T y of every joint at once: the seven sums of a column run side by side, each still over i in index
+   * order (the same number as summed alone); one joint after another they were one long chain of dependent
+   * adds, most of a chunk's fit. */
+  double qty[TAO_REFPROC_MAX_DEGREE + 1][TAO_KIN_NJ];
+  for (int a = 0; a < m; ++a) {
+    double dot[TAO_KIN_NJ] = {0.0};
+    for (int i = 0; i < n; ++i) {
+      const double q = V[i][a];
+      for (int j = 0; j < TAO_KIN_NJ; ++j) dot[j] += q * c->q_target[k0 + i][j];
     }
+    memcpy(qty[a], dot, sizeof(dot));
+  }
+  for (int j = 0; j < TAO_KIN_NJ; ++j) {
     for (int a = m - 1; a >= 0; --a) { /* back substitution R c = Q^T y */
-      double v = qty[a];
+      double v = qty[a][j];
       for (int b = a + 1; b < m; ++b) v -= R[a][b] * r->coef[j][b];
       r->coef[j][a] = v / R[a][a];
     }
@@ -153,20 +159,29 @@ void tao_refproc_set_limits(tao_refproc_state_t *s, const double qd_max[TAO_KIN_
   memcpy(s->qdd_max, qdd_max, sizeof(s->qdd_max));
 }
 
-/* The largest |velocity| and |acceleration| of the quintic c over [0, T], sampled at kPeakSamples + 1 points
- * (tau = t/T): the quintic's own peaks, not a bound on a jump (a transition onto a fast chunk carries the chunk's
- * motion, which a bound of the jump alone mistook for a jump and stretched). */
+/* The largest |velocity| and |acceleration| of each joint's quintic c[j] over [0, T], sampled at kPeakSamples + 1
+ * points (tau = t/T): the quintic's own peaks, not a bound on a jump (a transition onto a fast chunk carries the
+ * chunk's motion, which a bound of the jump alone mistook for a jump and stretched). The joints side by side: each
+ * joint's evaluation is a chain of dependent multiply-adds, seven of them interleave. The running maximum as a
+ * comparison, not fmax() (a libm call here): the same value for every input, a NaN sample included (skipped). */
 enum { kPeakSamples = 32 };
-static void quintic_peaks(const double c[6], double T, double *v_peak, double *a_peak) {
-  double vm = 0.0, am = 0.0;
+static void quintic_peaks(const double c[TAO_KIN_NJ][6], double T, double v_peak[TAO_KIN_NJ],
+                          double a_peak[TAO_KIN_NJ]) {
+  double vm[TAO_KIN_NJ] = {0.0}, am[TAO_KIN_NJ] = {0.0};
   for (int i = 0; i <= kPeakSamples; ++i) {
-    double y, dy, ddy;
-    horner(c, 5, (double)i / kPeakSamples, &y, &dy, &ddy);
-    vm = fmax(vm, fabs(dy));
-    am = fmax(am, fabs(ddy));
+    const double x = (double)i / kPeakSamples;
+    for (int j = 0; j < TAO_KIN_NJ; ++j) {
+      double y, dy, ddy;
+      horner(c[j], 5, x, &y, &dy, &ddy);
+      const double v = fabs(dy), a = fabs(ddy);
+      vm[j] = v > vm[j] ? v : vm[j];
+      am[j] = a > am[j] ? a : am[j];
+    }
   }
-  *v_peak = vm / T;
-  *a_peak = am / (T * T);
+  for (int j = 0; j < TAO_KIN_NJ; ++j) {
+    v_peak[j] = vm[j] / T;
+    a_peak[j] = am[j] / (T * T);
+  }
 }
 
 /* The length a transition of length T onto (p1, v1, a1) needs (T when it fits).
@@ -180,16 +195,19 @@ static double transition_need(const tao_refproc_state_t *s, double T, const doub
                               const double v0[TAO_KIN_NJ], const double a0[TAO_KIN_NJ], const double p1[TAO_KIN_NJ],
                               const double v1[TAO_KIN_NJ], const double a1[TAO_KIN_NJ]) {
   double T_need = T;
-  for (int j = 0; j < TAO_KIN_NJ; ++j) {
-    if (!s->p.transition_peaks) {
+  if (!s->p.transition_peaks) {
+    for (int j = 0; j < TAO_KIN_NJ; ++j) {
       const double d = fabs(p1[j] - p0[j]) + fabs(v0[j] - v1[j]) * T;
       if (s->qd_max[j] > 0.0) T_need = fmax(T_need, 1.1 * 1.875 * d / s->qd_max[j]);
       if (s->qdd_max[j] > 0.0) T_need = fmax(T_need, 1.1 * sqrt(5.774 * d / s->qdd_max[j]));
-      continue;
     }
-    double c[6], vp, ap;
-    tao_quintic_coef(p0[j], v0[j], a0[j], p1[j], v1[j], a1[j], T, c);
-    quintic_peaks(c, T, &vp, &ap);
+    return T_need;
+  }
+  double c[TAO_KIN_NJ][6], v_peak[TAO_KIN_NJ], a_peak[TAO_KIN_NJ];
+  for (int j = 0; j < TAO_KIN_NJ; ++j) tao_quintic_coef(p0[j], v0[j], a0[j], p1[j], v1[j], a1[j], T, c[j]);
+  quintic_peaks(c, T, v_peak, a_peak);
+  for (int j = 0; j < TAO_KIN_NJ; ++j) {
+    const double vp = v_peak[j], ap = a_peak[j];
     const double v_lim = fmax(s->qd_max[j], fmax(fabs(v0[j]), fabs(v1[j])));
     const double a_lim = fmax(s->qdd_max[j], fmax(fabs(a0[j]), fabs(a1[j])));
     /* at least 10 % per stretch, so the iteration gets somewhere where the peaks shrink slowly */
