@@ -263,3 +263,26 @@ def test_decode_refuses_an_inconsistent_image():
     m.encoding = "bgr8"
     with pytest.raises(ValueError, match="encoding"):
         camera.decode(m)
+
+
+@pytest.mark.parametrize("task", ["wipe", "pump"])
+def test_the_images_do_not_depend_on_how_many_threads_llvmpipe_rasterizes_with(tmp_path, task):
+    """The emulator asks llvmpipe to rasterize in the rendering thread (LP_NUM_THREADS=0, gl_context.cpp): faster
+    at 96 px on 2 cores. That is a speed setting only if the bytes do not change: the task scene (its textures,
+    materials, tool and the lights of seed 7, 7 frames of the settling arm) rendered by a pool of 1 and of 3
+    threads equals the default's, every camera, every frame."""
+    scene = os.path.join(ROOT, "sim_ode", "scenes", "tasks", f"{task}.toml")
+    images = {}
+    for threads in (None, "1", "3"):
+        out = tmp_path / f"threads_{threads}"
+        out.mkdir()
+        e = {k: v for k, v in os.environ.items() if k != "LP_NUM_THREADS"}
+        if threads:
+            e["LP_NUM_THREADS"] = threads
+        r = subprocess.run([TAO_RENDER, "--scene", scene, "--out", str(out), "--seed", "7", "--cycles", "200",
+                            "--every", "33"], capture_output=True, text=True, timeout=120, env=e)
+        assert r.returncode == 0, r.stderr
+        images[threads] = {f.name: f.read_bytes() for f in out.iterdir() if f.suffix == ".ppm"}
+    assert len(images[None]) == 3 * 7  # 3 cameras on cycles 0, 33, ..., 198
+    assert images["1"] == images[None]
+    assert images["3"] == images[None]

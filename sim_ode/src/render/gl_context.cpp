@@ -109,6 +109,12 @@ EGLContext create_context(EGLDisplay d, std::string* err) {
 
 bool GlContext::open(const std::string& device, std::string* err) {
   close();
+  // llvmpipe rasterizes in the thread that renders, not in its own pool (read when its screen is created, at
+  // eglInitialize): at 96 x 96 handing three small frames to the pool's threads and waiting for them cost more
+  // than the tiles (3 cameras with 4x MSAA here: p50 7.0 -> 4.5 ms a tick), and on a 2-core machine those
+  // threads take the cores of the 1 kHz loops. The images are the same bytes either way (the same tiles,
+  // binned the same). A caller's LP_NUM_THREADS is kept; a GPU's driver does not read it.
+  setenv("LP_NUM_THREADS", "0", /*overwrite=*/0);
   std::string want = device;
   if (want.empty() || want == "auto") {
     const char* env = std::getenv("TAO_EGL_DEVICE");
