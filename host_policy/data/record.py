@@ -425,6 +425,61 @@ def _embed_images_batched(dataset):
     return dataset.with_format("arrow").map(embed_table_storage, batched=True).with_format(**fmt)
 
 
+_U8 = np.arange(256, dtype=np.int64)
+_U8_SQUARED = (_U8 * _U8) % 256  # what batch ** 2 is in uint8
+
+
+def _running_stats_update_by_value(self, batch: np.ndarray) -> None:
+    """lerobot 0.4.4's RunningQuantileStats.update, for the uint8 frames its video encoder threads feed it (one
+    call per camera frame: its column-wise means, min/max and a sort-based histogram per channel took ~4.6 ms
+    of a 96 x 96 frame, more than encoding it). The same statistics from each channel's count of every byte
+    value: the sums of integers are exact in float64 in any order, so the means are the same numbers (the
+    squares wrap in uint8 as lerobot's batch ** 2 does), min/max are the extreme values present, and the
+    histogram of the distinct values weighted by their counts puts each pixel in the bin np.histogram put it
+    in. Other dtypes go to lerobot's own update. tests/demos/test_record.py holds the two equal."""
+    batch = batch.reshape(-1, batch.shape[-1])
+    if batch.dtype != np.uint8 or batch.shape[0] == 0:
+        return _RUNNING_STATS_UPDATE(self, batch)
+    n, d = batch.shape
+    counts = [np.bincount(batch[:, i], minlength=256) for i in range(d)]
+    present = [np.flatnonzero(c) for c in counts]
+    new_min = np.array([p[0] for p in present], dtype=np.uint8)
+    new_max = np.array([p[-1] for p in present], dtype=np.uint8)
+    mean = np.array([float(c @ _U8) for c in counts]) / n
+    mean_sq = np.array([float(c @ _U8_SQUARED) for c in counts]) / n
+    if self._count == 0:
+        self._mean, self._mean_of_squares = mean.copy(), mean_sq.copy()
+        self._min, self._max = new_min, new_max
+        self._histograms = [np.zeros(self._num_quantile_bins) for _ in range(d)]
+        self._bin_edges = [np.linspace(self._min[i] - 1e-10, self._max[i] + 1e-10, self._num_quantile_bins + 1)
+                           for i in range(d)]
+    else:
+        if d != self._mean.size:
+            raise ValueError("The length of new vectors does not match the initialized vector length.")
+        changed = np.any(new_max > self._max) or np.any(new_min < self._min)
+        self._max = np.maximum(self._max, new_max)
+        self._min = np.minimum(self._min, new_min)
+        if changed:
+            self._adjust_histograms()
+    self._count += n
+    self._mean += (mean - self._mean) * (n / self._count)
+    self._mean_of_squares += (mean_sq - self._mean_of_squares) * (n / self._count)
+    for i in range(d):
+        hist, _ = np.histogram(present[i], bins=self._bin_edges[i], weights=counts[i][present[i]])
+        self._histograms[i] += hist
+
+
+def _patch_running_stats() -> None:
+    global _RUNNING_STATS_UPDATE
+    from lerobot.datasets.compute_stats import RunningQuantileStats
+    if RunningQuantileStats.update is not _running_stats_update_by_value:
+        _RUNNING_STATS_UPDATE = RunningQuantileStats.update
+        RunningQuantileStats.update = _running_stats_update_by_value
+
+
+_RUNNING_STATS_UPDATE = None
+
+
 def write_dataset(root: str, repo_id: str, episodes, progress=None) -> int:
     """Write `episodes` (an iterable of Episode, in this order; consumed one at a time) as a LeRobot dataset at
     `root`, replacing what is there once it is complete. Returns the number of episodes. Deterministic: the same
@@ -438,6 +493,7 @@ def write_dataset(root: str, repo_id: str, episodes, progress=None) -> int:
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
     lerobot_dataset.embed_images = _embed_images_batched  # the name save_episode calls (see the function)
+    _patch_running_stats()  # the encoder threads' per-frame image statistics (see the function)
     datasets.disable_progress_bars()  # one "Map" bar per episode otherwise
     # The mp4 muxer's info lines ("second pass: moving the moov atom", per video) where logging is at INFO (Ray).
     logging.getLogger("libav").setLevel(logging.WARNING)

@@ -199,3 +199,29 @@ def test_an_episode_with_other_features_is_refused(tmp_path):
     eps = [synthetic_episode(0), synthetic_episode(1, cams=("head",))]
     with pytest.raises(ValueError, match="features"):
         record.write_dataset(str(tmp_path / "ds"), "tao-force/x", eps)
+
+
+def test_the_image_statistics_by_byte_value_are_lerobots_own():
+    """write_dataset gives lerobot's RunningQuantileStats (fed every camera frame by its encoder threads) an update
+    computed from byte-value counts. It must give the same numbers: a stream of uint8 frames whose range grows
+    (lerobot re-bins its histograms then) through both updates -> equal statistics and histograms, bit for bit.
+    A float batch goes to lerobot's own update."""
+    from lerobot.datasets.compute_stats import RunningQuantileStats
+    record._patch_running_stats()
+    rng = np.random.default_rng(3)
+    frames = [np.clip(rng.normal(120 + 30 * np.sin(k / 7), 25 + k, (48 * 48, 3)), 0, 255).astype(np.uint8)
+              for k in range(40)]
+    frames[25][7] = [0, 255, 3]  # a late range change
+    ours, theirs = RunningQuantileStats(), RunningQuantileStats()
+    for f in frames:
+        record._running_stats_update_by_value(ours, f)
+        record._RUNNING_STATS_UPDATE(theirs, f)
+    a, b = ours.get_statistics(), theirs.get_statistics()
+    assert a.keys() == b.keys()
+    for k in a:
+        assert a[k].dtype == b[k].dtype and np.array_equal(a[k], b[k]), k
+    assert all(np.array_equal(x, y) for x, y in zip(ours._histograms, theirs._histograms))
+    assert all(np.array_equal(x, y) for x, y in zip(ours._bin_edges, theirs._bin_edges))
+    f32 = RunningQuantileStats()
+    record._running_stats_update_by_value(f32, frames[0].astype(np.float32) / 255)
+    assert f32._mean.dtype == np.float32  # lerobot's path: np.mean of float32 stays float32
