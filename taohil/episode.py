@@ -448,7 +448,8 @@ def render(s: dict) -> str:
         io = s["io"]
         lines.append(f"  io: chunks ok {io['chunks_ok']}, rejected decode/size/nonfinite/range/time/overflow "
                      f"{io['rej_decode']}/{io['rej_size']}/{io['rej_nonfinite']}/{io['rej_range']}/"
-                     f"{io['rej_time']}/{io['rej_overflow']}; CAN ok {io['can_rx_ok']} bad {io['can_rx_bad']}")
+                     f"{io['rej_time']}/{io['rej_overflow']}, repeats {io.get('rej_repeat', 0)}; "
+                     f"CAN ok {io['can_rx_ok']} bad {io['can_rx_bad']}")
     if "policy_node" in s:
         n = s["policy_node"]
         lat, cpu = n["latency_ms"], n.get("cpu_ms", {})

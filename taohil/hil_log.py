@@ -13,8 +13,8 @@ import hashlib
 import lcm
 import numpy as np
 
-from tao import (event_t, io_stats_t, rec_chunk_t, rec_chunk_v0_t, rec_gains_t, rec_input_t, rec_input_v0_t,
-                 rec_output_t, state_t, telemetry_batch_t)
+from tao import (event_t, io_stats_t, io_stats_v0_t, rec_chunk_t, rec_chunk_v0_t, rec_gains_t, rec_input_t,
+                 rec_input_v0_t, rec_output_t, state_t, telemetry_batch_t)
 
 ARMS = {0: "RIGHT", 1: "LEFT"}
 MODES = {0: "INIT", 1: "HOLD", 2: "RUN", 3: "FAULT"}
@@ -49,8 +49,8 @@ class FirmwareLog:
 
 
 def _decode_either(today, before, data: bytes):
-    """A record of today's layout, or of the one before the gripper (lcmtypes/tao_rec_v0.lcm: an LCM fingerprint
-    differs with the members, so an old log's messages decode only with the old type)."""
+    """A message of today's layout, or of the one before (lcmtypes/tao_rec_v0.lcm: an LCM fingerprint differs with
+    the members, so an old log's messages decode only with the old type)."""
     try:
         return today.decode(data)
     except ValueError:
@@ -60,6 +60,11 @@ def _decode_either(today, before, data: bytes):
 def decode_rec_chunk(data: bytes):
     """TAO_REC_CHUNK of any recorded layout: rec_chunk_t, or rec_chunk_v0_t (no gripper column)."""
     return _decode_either(rec_chunk_t, rec_chunk_v0_t, data)
+
+
+def decode_io_stats(data: bytes):
+    """TAO_IO_STATS of any recorded layout: io_stats_t, or io_stats_v0_t (before rej_repeat; no such member)."""
+    return _decode_either(io_stats_t, io_stats_v0_t, data)
 
 
 def decode_rec_input(data: bytes):
@@ -80,7 +85,7 @@ def read(path: str) -> FirmwareLog:
         elif ch == "TAO_EVENT":
             events.append(event_t.decode(ev.data))
         elif ch == "TAO_IO_STATS":
-            stats.append(io_stats_t.decode(ev.data))
+            stats.append(decode_io_stats(ev.data))
         elif ch == "TAO_REC_CHUNK":
             chunks.append(decode_rec_chunk(ev.data))
     out = {}

@@ -308,7 +308,7 @@ def is_lockstep(path: str, types: dict) -> bool:
     """True if the log's first io stats or record meta says lockstep (rt_mode 0)."""
     for ev in lcm.EventLog(path, "r"):
         cls = types.get(bytes(ev.data[:8]))
-        if cls is not None and cls.__name__ in ("io_stats_t", "rec_meta_t"):
+        if cls is not None and cls.__name__ in ("io_stats_t", "io_stats_v0_t", "rec_meta_t"):
             try:
                 return cls.decode(ev.data).rt_mode == 0
             except Exception:

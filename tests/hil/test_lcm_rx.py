@@ -1,5 +1,5 @@
 """The firmware's LCM receive path: malformed chunks (wrong sizes, truncation, NaN/Inf, out-of-range values,
-time going backwards, garbage) are rejected and counted by reason; valid chunks are accepted. The firmware runs
+time going backwards, garbage, the accepted chunk once more) are rejected and counted by reason; valid chunks are accepted. The firmware runs
 for real (real-time mode, its own udp bus with no robot on it) and reports the counts in TAO_IO_STATS."""
 import math
 import os
@@ -58,7 +58,8 @@ def rx_stats(tmp_path_factory):
     send(chunk(3, q=math.inf).encode())                  # Inf target
     send(chunk(3, p=1.5).encode())                       # p_contact out of [0, 1]
     send(chunk(3, arm=1).encode())                       # left-arm chunk on the right channel
-    send(chunk(2).encode())                              # seq repeated
+    send(chunk(2).encode())                              # the last accepted chunk once more: a repeat
+    send(chunk(2, utime=2500).encode())                  # seq repeated by another chunk
     send(chunk(4, utime=10).encode())                    # newer seq, clock going backwards
     send(chunk(5).encode())                              # valid again
     time.sleep(0.3)
@@ -90,3 +91,8 @@ def test_out_of_range_values_are_rejected(rx_stats):
 
 def test_time_going_backwards_is_rejected(rx_stats):
     assert rx_stats.rej_time == 2
+
+
+def test_the_accepted_chunk_again_is_a_repeat_not_time_going_backwards(rx_stats):
+    # what a lockstep policy sends when it answers a re-sent chunk request a second time
+    assert rx_stats.rej_repeat == 1

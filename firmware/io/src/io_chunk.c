@@ -12,6 +12,7 @@ const char *io_chunk_reason_name(io_chunk_reason_t r) {
     case IO_CHUNK_REJ_RANGE: return "range";
     case IO_CHUNK_REJ_TIME: return "time";
     case IO_CHUNK_REJ_OVERFLOW: return "overflow";
+    case IO_CHUNK_REJ_REPEAT: return "repeat";
     default: return "unknown";
   }
 }
@@ -33,6 +34,7 @@ io_chunk_reason_t io_chunk_check(const io_chunk_t *c, int expected_arm, io_chunk
   if (c->arm != expected_arm || c->arm < 0 || c->arm >= IO_NARMS) return IO_CHUNK_REJ_RANGE;
   if (c->chunk.obs_cycle < 0) return IO_CHUNK_REJ_RANGE;
   const int64_t seq = c->chunk.seq, obs_utime = c->chunk.t_obs_us;
+  if (seq == h->last_seq && c->utime == h->last_utime && obs_utime == h->last_obs_utime) return IO_CHUNK_REJ_REPEAT;
   if (seq <= h->last_seq || c->utime < h->last_utime || obs_utime < h->last_obs_utime) return IO_CHUNK_REJ_TIME;
   h->last_seq = seq;
   h->last_utime = c->utime;

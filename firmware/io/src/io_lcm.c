@@ -310,6 +310,7 @@ static void handle_out(io_lcm_t *io, const io_out_t *o) {
                           .rej_nonfinite = atomic_load(&io->rx_rej[IO_CHUNK_REJ_NONFINITE]),
                           .rej_range = atomic_load(&io->rx_rej[IO_CHUNK_REJ_RANGE]),
                           .rej_time = atomic_load(&io->rx_rej[IO_CHUNK_REJ_TIME]),
+                          .rej_repeat = atomic_load(&io->rx_rej[IO_CHUNK_REJ_REPEAT]),
                           .rej_overflow = atomic_load(&io->rx_rej[IO_CHUNK_REJ_OVERFLOW]),
                           .out_dropped = atomic_load(&io->out_dropped), .chunk_retries = s->chunk_retries,
                           .gains_ok = atomic_load(&io->gains_ok), .gains_rej = atomic_load(&io->gains_rej),

@@ -181,7 +181,14 @@ TEST(IoChunk, TimeGoingBackwardsOrARepeatedSeqIsRejected) {
   io_chunk_history_init(&h);
   io_chunk_t out;
   ASSERT_EQ(check(ChunkMsg(5), &h, &out), IO_CHUNK_OK);
-  EXPECT_EQ(check(ChunkMsg(5), &h, &out), IO_CHUNK_REJ_TIME) << "repeat";
+  // the accepted chunk once more (a lockstep policy answering a re-sent request): a repeat, not time
+  EXPECT_EQ(check(ChunkMsg(5), &h, &out), IO_CHUNK_REJ_REPEAT) << "repeat";
+  ChunkMsg same_seq(5);
+  same_seq.m.utime += 1;  // another chunk under the same seq
+  EXPECT_EQ(check(same_seq, &h, &out), IO_CHUNK_REJ_TIME) << "seq repeated";
+  ChunkMsg same_seq_obs(5);
+  same_seq_obs.m.obs_utime -= 1;
+  EXPECT_EQ(check(same_seq_obs, &h, &out), IO_CHUNK_REJ_TIME) << "seq repeated, older observation";
   EXPECT_EQ(check(ChunkMsg(4), &h, &out), IO_CHUNK_REJ_TIME) << "older";
   ChunkMsg c(6);
   c.m.utime = 1;  // newer seq but clock went backwards

@@ -28,6 +28,8 @@ typedef enum {
                            * negative obs_cycle */
   IO_CHUNK_REJ_TIME,      /* seq not increasing, utime or obs_utime going backwards */
   IO_CHUNK_REJ_OVERFLOW,  /* the ring to the 1 kHz loop was full */
+  IO_CHUNK_REJ_REPEAT,    /* the chunk accepted last once more (same seq, utime and obs_utime): a lockstep policy
+                           * answers a re-sent request again; harmless, not time going backwards */
   IO_CHUNK_NREASONS
 } io_chunk_reason_t;
 
