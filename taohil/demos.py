@@ -108,6 +108,21 @@ def episode_specs(cfg: dict, tasks: list[str], n: int, first_seed: int = 0, vari
             for name in tasks for seed in seeds.seeds(seeds.DEMO, n, first_seed)]
 
 
+def episode_limit_s(t: dict) -> float:
+    """A task entry's episode limit [s]: its duration_s, else its scene's (what the episode runner uses)."""
+    if t["duration_s"]:
+        return float(t["duration_s"])
+    return episode.scene_duration(os.path.join(ROOT, t["scene"]))
+
+
+def record_order(cfg: dict, tasks: list[str]) -> list[str]:
+    """The order the tasks' episodes are handed to the workers: the longest episode limit first (ties as given).
+    A task's dataset is encoded as soon as its last episode is in, beside the next tasks' recording; the last
+    task's alone, on an otherwise idle machine. Longest first leaves the smallest dataset for last (the default
+    set: pump's 7.8k frames, not wipe's 16k, whose encoding at the end took ~4 min of the 30)."""
+    return sorted(tasks, key=lambda name: -episode_limit_s(cfg["tasks"][name]))
+
+
 def record_config(p: dict):
     from host_policy.data.record import ForceCriticalRule, RecordConfig
     return RecordConfig(task=p["task"], variant=p["variant"], seed=p["seed"], instruction=p["instruction"],
@@ -314,7 +329,7 @@ def make_demos(tasks: list[str], episodes: int, out: str, *, first_seed: int = 0
                progress: bool = True) -> dict:
     """Record, assemble, summarise (the module doc); returns the summary dict also written to summary.json."""
     cfg = load_config(config)
-    specs = episode_specs(cfg, tasks, episodes, first_seed, variant)
+    specs = episode_specs(cfg, record_order(cfg, tasks), episodes, first_seed, variant)
     out = os.path.abspath(out)
     cache = os.path.join(out, "cache")
     if fresh:

@@ -296,3 +296,16 @@ def test_a_rerun_from_the_cache_writes_nothing_again_until_an_episode_is_recorde
     demos.make_demos([TASK], 2, out, first_seed=SEEDS[0], workers=0, progress=False)
     assert os.stat(info).st_mtime_ns != t0          # written again ...
     assert record.file_digests(ds) == before         # ... to the same bytes
+
+
+def test_tasks_are_recorded_longest_episode_first_and_reported_in_the_given_order():
+    """record_order hands the longest episodes out first (their datasets are the biggest; each is encoded beside
+    the later tasks' recording), from the scenes' own limits; a config's duration_s overrides the scene's."""
+    cfg = demos.load_config()
+    limits = {t: demos.episode_limit_s(cfg["tasks"][t]) for t in ("pump", "wipe", "blind_box", "cut")}
+    assert all(v > 0 for v in limits.values()), limits
+    order = demos.record_order(cfg, ["pump", "wipe", "blind_box", "cut"])
+    assert [limits[t] for t in order] == sorted(limits.values(), reverse=True)
+    assert order[-1] == "pump"  # the scenes: pump 9 s, the shortest
+    cfg["tasks"]["pump"] = dict(cfg["tasks"]["pump"], duration_s=60.0)
+    assert demos.record_order(cfg, ["wipe", "pump"]) == ["pump", "wipe"]
