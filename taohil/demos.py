@@ -31,11 +31,20 @@ from .env import ROOT, hil_ready
 
 CONFIG = os.path.join(ROOT, "config", "demos.toml")
 DEFAULT_OUT = os.path.join(ROOT, "out", "demos")
-# The firmware's lockstep watchdogs in recordings (defaults 3000 and 250 ms). The SYNC timeout stays below the
-# runner's 5 s SIGTERM grace: the firmware notices SIGTERM only between SYNC waits (an episode that ends on its
-# outcome costs this much wall time at its end).
+# The firmware's lockstep watchdogs in recordings (defaults 3000, 250 and 100 ms). The SYNC and feedback timeouts
+# together stay below the runner's 5 s SIGTERM grace: the firmware notices SIGTERM only between its bus waits (an
+# episode that ends on its outcome costs the SYNC timeout in wall time at its end).
 CHUNK_WAIT_MS = 20000
 SYNC_TIMEOUT_MS = 1000
+FEEDBACK_TIMEOUT_MS = 1000
+
+
+def lockstep_watchdog_args() -> list[str]:
+    """The episode runner's flags for those watchdogs (recordings and evaluation trials)."""
+    return ["--chunk-wait-ms", str(CHUNK_WAIT_MS), f"--firmware-arg=--sync-timeout-ms={SYNC_TIMEOUT_MS}",
+            f"--firmware-arg=--feedback-timeout-ms={FEEDBACK_TIMEOUT_MS}"]
+
+
 ENTRY_KEYS = ("task", "scene", "instruction", "policy", "policy_args", "runner_args", "contact", "cameras",
               "truth_every", "timeout_s", "duration_s", "force_critical")
 
@@ -137,8 +146,7 @@ def runner_args(p: dict) -> list[str]:
     # function of its seed (record.lockstep_broken refuses one where a watchdog fired anyway).
     args = ["--scene", os.path.join(ROOT, p["scene"]), "--variant", p["variant"], "--seed", str(p["seed"]),
             "--cameras", ",".join(p["cameras"]) or "off", "--truth-every", str(p["truth_every"]), "--no-plots",
-            "--timeout", str(p["timeout_s"]), "--chunk-wait-ms", str(CHUNK_WAIT_MS),
-            f"--firmware-arg=--sync-timeout-ms={SYNC_TIMEOUT_MS}"]
+            "--timeout", str(p["timeout_s"])] + lockstep_watchdog_args()
     args += ["--policy", p["policy"]] if p["policy"] else []
     args += [f"--policy-arg={a}" for a in p["policy_args"]]
     args += ["--duration", str(p["duration_s"])] if p["duration_s"] else []

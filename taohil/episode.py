@@ -449,7 +449,8 @@ def render(s: dict) -> str:
         lines.append(f"  io: chunks ok {io['chunks_ok']}, rejected decode/size/nonfinite/range/time/overflow "
                      f"{io['rej_decode']}/{io['rej_size']}/{io['rej_nonfinite']}/{io['rej_range']}/"
                      f"{io['rej_time']}/{io['rej_overflow']}, repeats {io.get('rej_repeat', 0)}; "
-                     f"CAN ok {io['can_rx_ok']} bad {io['can_rx_bad']}")
+                     f"CAN ok {io['can_rx_ok']} bad {io['can_rx_bad']}"
+                     + (f"; cycles without their feedback {io['feedback_missed']}" if io.get("feedback_missed") else ""))
     if "policy_node" in s:
         n = s["policy_node"]
         lat, cpu = n["latency_ms"], n.get("cpu_ms", {})

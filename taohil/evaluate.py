@@ -22,6 +22,7 @@ import time
 
 from . import episode, pool, seeds
 from .env import ROOT, commit_id
+from .hil_log import LOCKSTEP_WATCHDOG_TEXTS
 
 TASKS = ("blind_box", "peel", "pump", "wipe", "cut")  # the paper's column order (Table III)
 CONTACT_RICH = ("peel", "pump", "wipe", "cut")  # the average's tasks: all but Blind Box Sorting (Table III, dagger)
@@ -129,10 +130,9 @@ def trial_args(p: dict) -> list[str]:
     """The episode runner's command line of one trial: the task's scene, setting and seed, the policy node on the
     weights, cameras on; lockstep with the demos' generous wall-clock watchdogs, so that a trial is a function of
     its seed on a loaded machine."""
-    from .demos import CHUNK_WAIT_MS, SYNC_TIMEOUT_MS
+    from .demos import lockstep_watchdog_args
     return ["--task", p["task"], "--variant", p["setting"], "--seed", str(p["seed"]), "--policy", p["weights"],
-            "--backend", p["backend"], "--no-plots", "--chunk-wait-ms", str(CHUNK_WAIT_MS),
-            f"--firmware-arg=--sync-timeout-ms={SYNC_TIMEOUT_MS}"]
+            "--backend", p["backend"], "--no-plots"] + lockstep_watchdog_args()
 
 
 def run_trial(p: dict, workdir: str, keep_logs: bool = False) -> dict:
@@ -154,12 +154,7 @@ def run_trial(p: dict, workdir: str, keep_logs: bool = False) -> dict:
             "faults": oc["faults"], "contact_fraction": oc["contact_fraction"], "conditions": oc["conditions"],
             "contact_s": m.get("contact_s"), "force_peak_N": m.get("force_peak_N"), "chunks": node.get("chunks"), "no_chunk": node.get("no_chunk"),
             "latency_ms": node.get("latency_ms"), "wall_s": st.get("wall_s"), "digest": s.get("digest"),
-            "watchdog": next((e for e in s.get("events", []) if WATCHDOG_TEXT in e), None)}
-
-
-# The firmware's lockstep chunk watchdog fired (the node answered a request late or never: a refused observation,
-# a dead node): the rest of that trial ran on the firmware's own clock, not as a function of its seed.
-WATCHDOG_TEXT = "no chunk from the policy within --chunk-wait-ms"
+            "watchdog": next((e for e in s.get("events", []) if any(t in e for t in LOCKSTEP_WATCHDOG_TEXTS)), None)}
 
 
 def run_trial_keep_logs(p: dict, workdir: str) -> dict:
@@ -195,7 +190,8 @@ class Cell:
     errors: int = 0  # trials that did not run through (counted as failures: the task was not done)
     na: bool = False
     failures: dict = dataclasses.field(default_factory=dict)  # failure code -> count
-    watchdogs: int = 0  # trials in which the firmware's chunk watchdog fired (not a function of the seed after it)
+    watchdogs: int = 0  # trials in which a lockstep watchdog of the firmware fired (chunk or feedback late: the
+                        # trial is no function of its seed after it)
 
     @property
     def rate(self) -> float:
@@ -280,7 +276,7 @@ def table4_md(cs: dict, methods: list[Method], tasks=TABLE4_TASKS) -> str:
 
 def failure_md(cs: dict) -> str:
     """Per cell, the emulator's failure codes (what the issue note analyses)."""
-    lines = ["| method | task | setting | failures by code | chunk watchdog fired |", "|---|---|---|---|---|"]
+    lines = ["| method | task | setting | failures by code | lockstep watchdog fired |", "|---|---|---|---|---|"]
     for c in cs.values():
         if c.trials and (c.failures or c.watchdogs):
             lines.append(f"| {c.method} | {c.task} | {c.setting} | "

@@ -261,11 +261,14 @@ def wrench_valid_from(run_dir: str) -> int:
 
 def lockstep_broken(fw_events: list, sim_events: list, end_cycle: int) -> str | None:
     """Why a lockstep run is not a function of its seed, or None. Its watchdogs are wall-clock timeouts: the
-    firmware running on without the requested chunk (--chunk-wait-ms) or without the robot's SYNC before the
-    emulator ended (--sync-timeout-ms), the emulator faulting a period whose command never came. A recording with
-    any of them is refused (and recorded again), not kept as an expert failure."""
+    firmware running on without the requested chunk (--chunk-wait-ms), without a period's joint state + wrench
+    after its SYNC (--feedback-timeout-ms) or without the robot's SYNC before the emulator ended
+    (--sync-timeout-ms), the emulator faulting a period whose command never came. A recording with any of them
+    is refused (and recorded again), not kept as an expert failure."""
+    from taohil.hil_log import LOCKSTEP_WATCHDOG_TEXTS
     for e in fw_events:
-        if e.kind == 5 and ("no chunk from the policy" in e.text or ("bus silence" in e.text and e.cycle < end_cycle)):
+        if e.kind == 5 and (any(t in e.text for t in LOCKSTEP_WATCHDOG_TEXTS)
+                            or ("bus silence" in e.text and e.cycle < end_cycle)):
             return f"firmware, cycle {e.cycle}: {e.text}"
     for e in sim_events:
         if e.kind == 3 and "LOCKSTEP_TIMEOUT" in e.reason:

@@ -49,7 +49,8 @@ class RobotPeer:
     """`script(k)` -> dict of what the robot reports in period k: estop (0/1), fault (FAULT_ACTIVE mask), ft_status,
     heartbeat (False: none sent), joint_status (list of 7), order ("sync_first" or "feedback_first"),
     stale_state (N: before this period's JOINT_STATE, the one of period k - N again, with its cycle byte and
-    positions, under the next E2E counter: a sender that put out an old sample)."""
+    positions, under the next E2E counter: a sender that put out an old sample), feedback_delay_s (a stall of the
+    robot between the period's SYNC and its JOINT_STATE + WRENCH)."""
 
     def __init__(self, bus_spec: str):
         self.db = taocan.load_db()
@@ -91,6 +92,7 @@ class RobotPeer:
         sync = lambda: self.send("SYNC", SYNC_CYCLE=k, SYNC_MODE=1)  # noqa: E731
         if rep.get("order", "sync_first") == "sync_first":
             sync()
+        time.sleep(rep.get("feedback_delay_s", 0.0))
         if rep.get("stale_state"):
             old = self.periods[k - rep["stale_state"]]
             self._state(old.k, {}, q=old.q)
@@ -150,11 +152,11 @@ class FirmwareUnderTest:
     """tao_firmware in lockstep on its own udp bus, recording every cycle (telemetry at 1 kHz). Wall-clock
     bounds are generous (10 s): a loaded machine's stalls must not end the run; the peer is the clock."""
 
-    def __init__(self, tmp_path, bus_spec: str):
+    def __init__(self, tmp_path, bus_spec: str, fw_args: tuple = ()):
         self.log = os.path.join(str(tmp_path), "firmware.lcmlog")
         self.p = subprocess.Popen([FIRMWARE, "--config", CONFIG, "--can", bus_spec, "--lockstep", "--no-sync-policy",
                                    "--quiet", "--telemetry-decimation", "1", "--log", self.log,
-                                   "--sync-timeout-ms", "10000", "--feedback-timeout-ms", "10000"],
+                                   "--sync-timeout-ms", "10000", "--feedback-timeout-ms", "10000", *fw_args],
                                   stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
         self.lc = lcm.LCM(LCM_URL)
         time.sleep(0.5)  # listening before the first SYNC
@@ -173,10 +175,12 @@ class FirmwareUnderTest:
         return out
 
 
-def drive(tmp_path, bus_spec: str, cycles: int, script, chunk_every: int = 200, clear_at: int | None = None):
-    """Run the firmware against the peer for `cycles` periods; a sine chunk every `chunk_every` periods (first at
-    k = 20); an operator CLEAR_FAULT (LCM) before period `clear_at`. Returns (peer, firmware log path, output)."""
-    fw = FirmwareUnderTest(tmp_path, bus_spec)
+def drive(tmp_path, bus_spec: str, cycles: int, script, chunk_every: int = 200, clear_at: int | None = None,
+          fw_args: tuple = ()):
+    """Run the firmware (its flags + `fw_args`) against the peer for `cycles` periods; a sine chunk every
+    `chunk_every` periods (first at k = 20); an operator CLEAR_FAULT (LCM) before period `clear_at`. Returns
+    (peer, firmware log path, output)."""
+    fw = FirmwareUnderTest(tmp_path, bus_spec, fw_args)
     peer = RobotPeer(bus_spec)
     seq = 0
     try:

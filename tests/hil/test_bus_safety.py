@@ -334,3 +334,28 @@ def test_after_a_short_real_time_silence_the_firmwares_next_command_steps_within
     stop = [e.text for e in hil_log.read(log).events if "without a new SYNC" in e.text]
     assert stop and int(stop[-1].split("; ")[-1].split()[0]) >= 7 * len(SILENCES), stop
 
+
+
+def test_a_lockstep_period_whose_feedback_comes_late_is_said_counted_and_refused_by_the_recorders(tmp_path):
+    """Lockstep waits --feedback-timeout-ms (here 100) for a period's joint state + wrench after its SYNC; past
+    that the cycle runs on the previous feedback, which the wall clock decided (a loaded machine stalling the
+    robot between the two). The robot stalls 0.3 s after the SYNC of periods 150 and 151: the firmware says so
+    once for the stretch (a WARN naming cycle 150), counts both cycles (TAO_IO_STATS.feedback_missed), its record
+    shows exactly those two cycles without fresh feedback (of the peer's 300; the shutdown's hold after them is
+    none), and a recording with that event is refused."""
+    from host_policy.data import record
+    from tao import rec_input_t
+    import lcm
+
+    late = (150, 151)
+    peer, log, text = drive(tmp_path, bus(9), 300, lambda k: {"feedback_delay_s": 0.3} if k in late else {},
+                            fw_args=("--feedback-timeout-ms", "100"))
+    fl = hil_log.read(log)
+    said = [e for e in fl.events if hil_log.LOCKSTEP_WATCHDOG_TEXTS[1] in e.text]
+    assert [e.cycle for e in said] == [150], [(e.cycle, e.text) for e in fl.events]
+    assert fl.stats[-1].feedback_missed == 2, fl.stats[-1]
+    stale = [m.cycle for m in (rec_input_t.decode(e.data) for e in lcm.EventLog(log, "r")
+                               if e.channel == "TAO_REC_INPUT") if not m.feedback_fresh and m.cycle < 300]
+    assert stale == list(late), stale
+    why = record.lockstep_broken(fl.events, [], 300)
+    assert why is not None and "cycle 150" in why, why

@@ -5,6 +5,24 @@
 
 #include "io_fw.h"
 
+/* A period whose SYNC came but whose joint state + wrench did not follow within --feedback-timeout-ms: the core
+ * runs it on the previous feedback (its FEEDBACK_LOST watchdog counts it), decided by the wall clock, so from
+ * here on the run is no function of its inputs. Said once per stretch (IO_LOCKSTEP_FEEDBACK_TEXT) and counted. */
+static void note_feedback(fw_t *fw, int a, int64_t cycle, int64_t period_us, int fresh) {
+  if (fresh) {
+    fw->feedback_missing[a] = 0;
+    return;
+  }
+  fw->feedback_missed_cycles++;
+  if (fw->feedback_missing[a]) return;
+  fw->feedback_missing[a] = 1;
+  char text[IO_TEXT_MAX];
+  snprintf(text, sizeof text, "lockstep: no joint state + wrench of cycle %lld within %lld ms of its SYNC: "
+           IO_LOCKSTEP_FEEDBACK_TEXT, (long long)cycle, (long long)(fw->opt.feedback_timeout_us / 1000));
+  fw_post_event(fw, cycle * period_us, cycle, fw->opt.arms[a], TAO_EVENT_T_KIND_WARN, fw->out[a].mode,
+                fw->out[a].mode, 0, text);
+}
+
 /* One bus per arm, each robot (emulator) its own clock source: a cycle runs when every bus has given SYNC of
  * that cycle. A bus whose SYNC came while another was still silent keeps it pending (its robot is waiting for
  * the command of that cycle), so arms that start at different moments line up on the same cycle. */
@@ -43,6 +61,7 @@ static int run_lockstep(fw_t *fw, volatile int *stop) {
         if (pending[a] && (int64_t)pend_cycle[a] == cycle) {
           fresh[a] = pend_fresh[a];
           pending[a] = 0;
+          note_feedback(fw, a, cycle, period_us, fresh[a]);
         }
       /* SYNC carries 32 bits (49 days of cycles). A SYNC that goes back is a robot restart: the core's TIME
        * fault handles it (cycle and t_us must increase). */

@@ -313,6 +313,7 @@ static void handle_out(io_lcm_t *io, const io_out_t *o) {
                           .rej_repeat = atomic_load(&io->rx_rej[IO_CHUNK_REJ_REPEAT]),
                           .rej_overflow = atomic_load(&io->rx_rej[IO_CHUNK_REJ_OVERFLOW]),
                           .out_dropped = atomic_load(&io->out_dropped), .chunk_retries = s->chunk_retries,
+                          .feedback_missed = s->feedback_missed,
                           .gains_ok = atomic_load(&io->gains_ok), .gains_rej = atomic_load(&io->gains_rej),
                           .can_rx_ok = s->can_rx_ok, .can_rx_bad = s->can_rx_bad, .can_tx_fail = s->can_tx_fail};
       len = tao_io_stats_t_encode(io->buf, 0, kEncodeBuf, &m);

@@ -168,6 +168,7 @@ void fw_post_stats(fw_t *fw, int64_t cycle, int64_t t_us) {
     s->can_tx_fail += (int64_t)fw->bus[a].tx_fail;
   }
   s->chunk_retries = fw->chunk_retries;
+  s->feedback_missed = fw->feedback_missed_cycles;
   snprintf(s->can_transport, sizeof s->can_transport, "%.63s", fw->bus[0].describe);
   io_lcm_post(fw->lcm, o);
 }

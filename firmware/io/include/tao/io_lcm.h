@@ -99,7 +99,7 @@ typedef struct {
   int64_t overruns, missed_cycles;
   int32_t late_p50_ns, late_p99_ns, late_max_ns;
   int64_t can_rx_ok, can_rx_bad, can_tx_fail;
-  int64_t chunk_retries;
+  int64_t chunk_retries, feedback_missed;
   char can_transport[64];
 } io_stats_t; /* chunk counters are added by the io thread itself */
 

@@ -101,9 +101,15 @@ typedef struct {
   int64_t state_count;
   int64_t bus_silence_cycles;       /* lockstep: cycles run on the fallback clock for lack of SYNC */
   int bus_silent;                   /* lockstep: 1 while no SYNC arrives (fallback clock) */
+  int64_t feedback_missed_cycles;   /* lockstep: cycles whose SYNC came but not their feedback in time */
+  int feedback_missing[IO_NARMS];   /* lockstep: 1 from such a cycle until fresh feedback is back (one event) */
   int64_t last_cycle;
   int have_cycle;
 } fw_t;
+
+/* The words of the WARN event of a lockstep cycle run without its feedback (io_drivers.c); the recorders refuse a
+ * run that has it (host_policy.data.record.lockstep_broken, taohil.evaluate). */
+#define IO_LOCKSTEP_FEEDBACK_TEXT "the cycle ran on the previous feedback"
 
 /* Load config (per arm), init cores, open buses and LCM, write the record meta. 0 or -1 with msg. */
 int fw_init(fw_t *fw, const fw_options_t *o, char *msg, size_t msg_len);
