@@ -68,7 +68,8 @@ int64_t process_cpu_ns() {
 // In-line rendering of `ticks` ticks (every 33 periods of the swing): the wall time of each on_period() that
 // renders; *cpu_us: the process CPU time per render, mean [us].
 std::vector<int64_t> inline_ticks(const tao::sim::SceneSpec& sc, const std::vector<tao::sim::CameraSpec>& cams,
-                                  tao::sim::CameraOptions opt, int ticks, std::string* renderer, double* cpu_us) {
+                                  tao::sim::CameraOptions opt, int ticks, std::string* renderer, double* cpu_us,
+                                  tao::sim::CameraStats* stats = nullptr) {
   tao::sim::Sim sim;
   std::string err;
   tao::sim::CameraRig rig;
@@ -90,6 +91,7 @@ std::vector<int64_t> inline_ticks(const tao::sim::SceneSpec& sc, const std::vect
     }
   }
   *cpu_us = static_cast<double>(cpu) * 1e-3 / static_cast<double>(ns.size());
+  if (stats) *stats = rig.stats();
   return ns;
 }
 
@@ -169,7 +171,8 @@ int main(int argc, char** argv) {
   double cpu_frame = 0, cpu_tick = 0, cpu_tick_1x = 0;
   const std::vector<int64_t> frame = inline_ticks(sc, cams, opt, ticks, &renderer, &cpu_frame);
   opt.only.clear();
-  const std::vector<int64_t> tick = inline_ticks(sc, cams, opt, ticks, &renderer, &cpu_tick);
+  tao::sim::CameraStats tick_stats;
+  const std::vector<int64_t> tick = inline_ticks(sc, cams, opt, ticks, &renderer, &cpu_tick, &tick_stats);
   opt.msaa = 1;
   const std::vector<int64_t> tick_1x = inline_ticks(sc, cams, opt, ticks, &renderer, &cpu_tick_1x);
   std::printf("renderer: %s\n", renderer.c_str());
@@ -181,6 +184,9 @@ int main(int argc, char** argv) {
   print("render one tick: 3 cameras, 4x MSAA", tick, note);
   std::snprintf(note, sizeof note, "  CPU %.0f us", cpu_tick_1x);
   print("render one tick: 3 cameras, no MSAA", tick_1x, note);
+  std::printf("%-44s items drawn %.1f, outside the frustum (not drawn) %.1f per tick of 3 cameras\n", "",
+              static_cast<double>(tick_stats.draws) / static_cast<double>(tick_stats.frames),
+              static_cast<double>(tick_stats.culled) / static_cast<double>(tick_stats.frames));
   const Pct pt = percentiles(tick);
   std::printf("%-44s target p99 <= 3000 us per tick at 96 x 96: %s (p99 %.0f us)\n", "", met(pt.p99 <= 3000), pt.p99);
 

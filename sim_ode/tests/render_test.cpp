@@ -230,8 +230,9 @@ TEST(Render, FlickerIsDrawnFromTheSeedInTheDocumentedOrder) {
   EXPECT_NE(render::make_lights({l}, 1)[0].hz, render::make_lights({l}, 2)[0].hz);
 }
 
-// Every image of a lockstep run (the cameras' own thread) of the swing with a randomly phased flicker.
-std::vector<Image> lockstep_run(uint64_t seed, int periods) {
+// Every image of a lockstep run (the cameras' own thread) of the swing with a randomly phased flicker; the rig's
+// statistics in *stats.
+std::vector<Image> lockstep_run(uint64_t seed, int periods, bool cull = true, CameraStats* stats = nullptr) {
   const SceneSpec sc = scene_text(robot_scene(
       "[[light]]\nflicker_hz = [1.0, 3.0]\nflicker_depth = 0.3\n"
       "[[object]]\nname = \"table\"\nkind = \"box\"\nsize = [0.8, 1.2, 0.04]\nxyz = [0.55, -0.3, 0.38]\n"
@@ -242,6 +243,7 @@ std::vector<Image> lockstep_run(uint64_t seed, int periods) {
   Capture cap;
   CameraOptions opt;
   opt.mode = CameraOptions::Mode::kLockstep;
+  opt.cull = cull;
   cap.init(sim, shipped_cameras(), opt, seed);
   cap.rig.on_period(sim);
   for (int k = 0; k < periods; ++k) {
@@ -252,7 +254,20 @@ std::vector<Image> lockstep_run(uint64_t seed, int periods) {
   cap.rig.flush();
   EXPECT_EQ(cap.rig.stats().frames, cap.rig.stats().ticks);  // lockstep renders every tick
   EXPECT_EQ(cap.rig.stats().dropped, 0u);
+  if (stats) *stats = cap.rig.stats();
   return cap.images;
+}
+
+TEST(Render, FrustumCullingSkipsDrawsButNotPixels) {
+  // The same run drawn with every item by every camera: the same bytes, while the cameras skipped items they
+  // could not see (the wrist cameras do not see the left arm, the head camera not the lower torso).
+  CameraStats on, off;
+  const std::vector<Image> a = lockstep_run(5, 400, true, &on), b = lockstep_run(5, 400, false, &off);
+  ASSERT_EQ(a.size(), b.size());
+  for (size_t i = 0; i < a.size(); ++i) EXPECT_TRUE(a[i].rgb == b[i].rgb) << a[i].camera << " cycle " << a[i].cycle;
+  EXPECT_EQ(off.culled, 0u);
+  EXPECT_EQ(on.draws + on.culled, off.draws);
+  EXPECT_GT(on.culled, off.draws / 4) << "drawn " << on.draws << " of " << off.draws;
 }
 
 TEST(Render, LockstepFramesAreBitIdenticalForASeedAndCarryTheirCycle) {

@@ -41,12 +41,12 @@ struct CameraRig::Impl {
   render::Frame staging, mailbox, work;
   bool full = false, busy = false, stop = false;
   std::thread thread;
-  std::atomic<uint64_t> ticks{0}, frames{0}, dropped{0};
+  std::atomic<uint64_t> ticks{0}, frames{0}, dropped{0}, draws{0}, culled{0};
 
   bool open_gl(std::string* err) {
     if (!gl.open(opt.device, err)) return false;
     renderer = std::make_unique<render::Renderer>();
-    if (!renderer->init(meshes, cams, opt.msaa, err)) return false;
+    if (!renderer->init(meshes, cams, opt.msaa, opt.cull, err)) return false;
     description = gl.description() + ", " + std::to_string(renderer->msaa()) + "x MSAA";
     return true;
   }
@@ -56,6 +56,8 @@ struct CameraRig::Impl {
   }
   void render_and_deliver(const render::Frame& f) {
     renderer->render(f, &images);
+    draws = renderer->draws();
+    culled = renderer->culled();
     ++frames;
     if (sink)
       for (const Image& im : images) sink(im);
@@ -215,6 +217,8 @@ CameraStats CameraRig::stats() const {
   s.bad_appearance = impl_->builder.bad_appearance();
   s.skipped_geoms = impl_->builder.skipped_geoms();
   s.snapshot_us_max = impl_->snapshot_us_max;
+  s.draws = impl_->draws;
+  s.culled = impl_->culled;
   return s;
 }
 

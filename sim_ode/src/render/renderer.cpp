@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cstddef>
+#include <cmath>
 #include <cstring>
 
 #include "gl.hpp"
@@ -123,12 +124,26 @@ bool Renderer::upload(const Mesh& m) {
   }
   glBindVertexArray(0);
   g.count = static_cast<int>(m.indices.size());
+  // Bounding sphere: centre of the vertices' box, radius to the farthest vertex (not minimal; conservative).
+  Eigen::Vector3f lo = Eigen::Vector3f::Constant(0), hi = lo;
+  for (size_t i = 0; i < m.vertices.size(); ++i) {
+    const Eigen::Vector3f p(m.vertices[i].p[0], m.vertices[i].p[1], m.vertices[i].p[2]);
+    lo = i ? lo.cwiseMin(p) : p;
+    hi = i ? hi.cwiseMax(p) : p;
+  }
+  const Eigen::Vector3f c = 0.5f * (lo + hi);
+  float r2 = 0;
+  for (const Mesh::Vertex& v : m.vertices) r2 = std::max(r2, (Eigen::Vector3f(v.p[0], v.p[1], v.p[2]) - c).squaredNorm());
+  std::copy(c.data(), c.data() + 3, g.centre);
+  g.radius = std::sqrt(r2) * (1 + 1e-5f) + 1e-6f;  // float rounding of the test below: never cull a visible item
   meshes_.push_back(g);
   return true;
 }
 
-bool Renderer::init(const std::vector<Mesh>& files, const std::vector<CameraSpec>& cameras, int msaa, std::string* err) {
+bool Renderer::init(const std::vector<Mesh>& files, const std::vector<CameraSpec>& cameras, int msaa, bool cull,
+                    std::string* err) {
   cameras_ = cameras;
+  cull_ = cull;
   GLuint vs = 0, fs = 0;
   if (!compile(GL_VERTEX_SHADER, kVertex, &vs, err) || !compile(GL_FRAGMENT_SHADER, kFragment, &fs, err)) return false;
   program_ = glCreateProgram();
@@ -222,12 +237,31 @@ void Renderer::draw(const Frame& f, size_t cam) {
   const Eigen::Isometry3d& T_wo = f.cameras[cam];
   Eigen::Matrix4d flip = Eigen::Matrix4d::Identity();
   flip(1, 1) = flip(2, 2) = -1;
-  const Eigen::Matrix4f vp = (projection(c) * flip * T_wo.inverse().matrix()).cast<float>();
+  const Eigen::Matrix4d vpd = projection(c) * flip * T_wo.inverse().matrix();
+  const Eigen::Matrix4f vp = vpd.cast<float>();
   glUniformMatrix4fv(loc_.viewproj, 1, GL_FALSE, vp.data());
   const Eigen::Vector3f eye = T_wo.translation().cast<float>();
   glUniform3fv(loc_.eye, 1, eye.data());
+  // The frustum's six planes from the rows of viewproj (Gribb & Hartmann), normalised: n.x + w >= 0 inside.
+  Eigen::Matrix<double, 6, 4> planes;
+  for (int i = 0; i < 3; ++i) {
+    planes.row(2 * i) = vpd.row(3) + vpd.row(i);
+    planes.row(2 * i + 1) = vpd.row(3) - vpd.row(i);
+  }
+  for (int i = 0; i < 6; ++i) planes.row(i) /= planes.row(i).head<3>().norm();
   int bound_mesh = -1, bound_tex = -1;
   for (const DrawItem& d : f.items) {
+    const GpuMesh& gm = meshes_[static_cast<size_t>(d.mesh)];
+    const Eigen::Map<const Eigen::Matrix4f> model(d.model);
+    const Eigen::Vector3d centre = (model * Eigen::Vector4f(gm.centre[0], gm.centre[1], gm.centre[2], 1)).head<3>().cast<double>();
+    const double radius = gm.radius * static_cast<double>(std::max({model.col(0).head<3>().norm(),
+                                                                     model.col(1).head<3>().norm(),
+                                                                     model.col(2).head<3>().norm()}));
+    if (cull_ && ((planes.leftCols<3>() * centre + planes.col(3)).array() < -radius).any()) {  // wholly outside
+      ++culled_;
+      continue;
+    }
+    ++draws_;
     glUniformMatrix4fv(loc_.model, 1, GL_FALSE, d.model);
     glUniformMatrix3fv(loc_.normal, 1, GL_FALSE, d.normal);
     glUniform3fv(loc_.colour, 1, d.colour);
@@ -237,10 +271,10 @@ void Renderer::draw(const Frame& f, size_t cam) {
       bound_tex = d.texture;
     }
     if (d.mesh != bound_mesh) {
-      glBindVertexArray(meshes_[static_cast<size_t>(d.mesh)].vao);
+      glBindVertexArray(gm.vao);
       bound_mesh = d.mesh;
     }
-    glDrawElements(GL_TRIANGLES, meshes_[static_cast<size_t>(d.mesh)].count, GL_UNSIGNED_INT, nullptr);
+    glDrawElements(GL_TRIANGLES, gm.count, GL_UNSIGNED_INT, nullptr);
   }
   if (msaa_ > 1) {
     glBindFramebuffer(GL_READ_FRAMEBUFFER, t.fbo_ms);

@@ -8,7 +8,10 @@
 // evaluated per vertex and interpolated (Gouraud): exact on flat faces under directional lights, smooth on the
 // 32-slice curved primitives, and the fragment work is one multiply-add; per-fragment lighting cost llvmpipe
 // 2.3x the time per frame (bench_render). Back faces are culled. No shadows. MSAA resolves into an 8-bit RGBA
-// buffer; pixel-buffer objects read every camera back after all are drawn (a GPU overlaps them).
+// buffer; pixel-buffer objects read every camera back after all are drawn (a GPU overlaps them). An item whose
+// bounding sphere lies wholly outside a camera's view frustum is not drawn by that camera: GL would clip all of
+// it, so the image is the same bytes, without the draw's vertex work and llvmpipe's per-draw cost (most of a
+// 96 x 96 tick; the wrist cameras see a small part of the scene).
 // Everything here runs on the thread whose GL context is current.
 #pragma once
 #include <string>
@@ -28,15 +31,21 @@ class Renderer {
   Renderer& operator=(const Renderer&) = delete;
 
   // Meshes: the primitives, then `files` (mesh i = Primitive::kCount + i); one framebuffer per camera.
-  bool init(const std::vector<Mesh>& files, const std::vector<CameraSpec>& cameras, int msaa, std::string* err);
+  // cull: skip items wholly outside a camera's frustum (the same image bytes; false: draw everything).
+  bool init(const std::vector<Mesh>& files, const std::vector<CameraSpec>& cameras, int msaa, bool cull,
+            std::string* err);
   // Draw `f` from every camera into out[i] (width, height, rgb sized here; camera, cycle, utime set).
   void render(const Frame& f, std::vector<Image>* out);
   int msaa() const { return msaa_; }
+  uint64_t draws() const { return draws_; }    // items drawn, summed over cameras and frames
+  uint64_t culled() const { return culled_; }  // items a camera did not draw: outside its frustum
 
  private:
   struct GpuMesh {
     unsigned vao = 0, vbo = 0, ebo = 0;
     int count = 0;
+    float centre[3] = {0, 0, 0};  // bounding sphere of the unit mesh (mesh frame) [m]
+    float radius = 0;
   };
   struct Target {
     unsigned fbo_ms = 0, colour_ms = 0, depth_ms = 0;  // multisampled (msaa > 1)
@@ -52,6 +61,8 @@ class Renderer {
   std::vector<unsigned> textures_;
   unsigned program_ = 0;
   int msaa_ = 1;
+  bool cull_ = true;
+  uint64_t draws_ = 0, culled_ = 0;
   struct {
     int model, normal, viewproj, colour, eye, tex, tex_surface, nlights, light_pos, light_colour, light_terms;
   } loc_{};

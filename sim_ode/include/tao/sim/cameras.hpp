@@ -62,6 +62,7 @@ struct CameraOptions {
   int width = 0, height = 0;      // > 0: every camera at this size (intrinsics scaled)
   int msaa = 4;                   // samples per pixel (1 = none): edges without stair steps at 96 px
   std::string device;             // EGL device: "" / "auto", "software", "N" (render/gl_context.hpp)
+  bool cull = true;               // skip, per camera, items wholly outside its frustum (same image bytes)
 };
 
 struct CameraStats {
@@ -71,6 +72,8 @@ struct CameraStats {
   uint64_t bad_appearance = 0;   // task textures refused (object out of range, wrong size): counted, not drawn
   uint64_t skipped_geoms = 0;    // scene geoms of a class the renderer has no mesh for (per tick)
   double snapshot_us_max = 0;    // the longest snapshot on the physics thread [us]
+  uint64_t draws = 0;            // items drawn, summed over cameras and frames
+  uint64_t culled = 0;           // items not drawn by a camera that could not see them (CameraOptions::cull)
 };
 
 class CameraRig {
