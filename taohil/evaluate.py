@@ -107,16 +107,20 @@ def find_methods(weights: list[str], names) -> list[Method]:
 
 # ------------------------------------------------------------------------------------------------ trials
 def trial_specs(methods: list[Method], tasks, settings, trials: int, first: int = 0) -> list[pool.Spec]:
-    """One spec per (method, task, setting, seed); the N/A cells (no force input on Blind Box Sorting) have none."""
+    """One spec per (method, task, setting, seed); the N/A cells (no force input on Blind Box Sorting) have none.
+    Seed by seed (every cell's first trial, then every cell's second, ...): a sweep stopped anywhere leaves every
+    cell with the same number of trials, give or take one. The weight file is named relative to the repository
+    when it lies inside it, so a cache is the same for every clone (its sha256 is the method's identity)."""
     out = []
-    for m in methods:
-        for task in tasks:
-            if not applicable(m, task):
-                continue
-            for setting in settings:
-                for seed in seeds.seeds(seeds.EVAL, trials, first):
+    for i, seed in enumerate(seeds.seeds(seeds.EVAL, trials, first)):
+        for m in methods:
+            path = os.path.relpath(m.path, ROOT) if m.path.startswith(str(ROOT) + os.sep) else m.path
+            for task in tasks:
+                if not applicable(m, task):
+                    continue
+                for setting in settings:
                     out.append(pool.Spec(f"{m.key}/{task}/{setting}/{seed:06d}",
-                                         {"weights": m.path, "sha256": m.sha256, "task": task, "setting": setting,
+                                         {"weights": path, "sha256": m.sha256, "task": task, "setting": setting,
                                           "seed": seed, "backend": "c"}))
     return out
 
@@ -131,7 +135,8 @@ def trial_args(p: dict) -> list[str]:
     weights, cameras on; lockstep with the demos' generous wall-clock watchdogs, so that a trial is a function of
     its seed on a loaded machine."""
     from .demos import lockstep_watchdog_args
-    return ["--task", p["task"], "--variant", p["setting"], "--seed", str(p["seed"]), "--policy", p["weights"],
+    return ["--task", p["task"], "--variant", p["setting"], "--seed", str(p["seed"]),
+            "--policy", os.path.join(ROOT, p["weights"]),
             "--backend", p["backend"], "--no-plots"] + lockstep_watchdog_args()
 
 
@@ -154,6 +159,7 @@ def run_trial(p: dict, workdir: str, keep_logs: bool = False) -> dict:
             "faults": oc["faults"], "contact_fraction": oc["contact_fraction"], "conditions": oc["conditions"],
             "contact_s": m.get("contact_s"), "force_peak_N": m.get("force_peak_N"), "chunks": node.get("chunks"), "no_chunk": node.get("no_chunk"),
             "latency_ms": node.get("latency_ms"), "wall_s": st.get("wall_s"), "digest": s.get("digest"),
+            "commit": commit_id(),
             "watchdog": next((e for e in s.get("events", []) if any(t in e for t in LOCKSTEP_WATCHDOG_TEXTS)), None)}
 
 
@@ -351,6 +357,12 @@ def success_table(which: str, methods: list[Method], tasks, records: list[dict],
     extra = [f"- trials per cell: {trials} (evaluation seeds {seeds.EVAL.start}+); the trials' episodes took "
              f"{episodes_s / 60:.1f} min summed (each its own wall clock; run in parallel on this machine's "
              f"{os.cpu_count()} cores); this call {wall_s / 60:.1f} min (trials in the cache are not run again)"]
+    made_at: dict[str, int] = {}
+    for r in records:
+        if r["ok"]:
+            c = r["result"].get("commit") or "not recorded"
+            made_at[c] = made_at.get(c, 0) + 1
+    extra.append("- the trials ran at commit " + ", ".join(f"`{c}` ({n})" for c, n in sorted(made_at.items())))
     with open(os.path.join(out, f"{which}.md"), "w") as f:
         f.write(header(title, command, methods, extra, commit) + body + "\n" +
                 ("## Against the targets\n\n" + "\n".join(f"- {v}" for v in verdicts) + "\n\n" if verdicts else "") +
@@ -392,13 +404,31 @@ TABLE1_METHODS = ("tao_force", "depost", "fvlmoe")
 TABLE2_METHODS = ("base_forcectl", "tao_force")  # w/o F-FiLM (force heads, no force input) vs w/ F-FiLM
 
 
-def sweep(which: str, a, command: str, log=print) -> dict:
-    """One success table: its trials (cached, resumable) and its results files."""
+def table_specs(which: str, a) -> tuple[list[Method], list[str], list[pool.Spec]]:
+    """The methods, tasks and trial specs of success table `which` under the command line's selection."""
     names, tasks = (TABLE3_METHODS, TASKS) if which == "table3" else (TABLE4_METHODS, TABLE4_TASKS)
     names = [n for n in names if not a.methods or n in a.methods]
     tasks = [t for t in tasks if not a.tasks or t in a.tasks]
     methods = find_methods(a.weights, names)
-    specs = trial_specs(methods, tasks, SETTINGS, a.trials, a.first_trial)
+    return methods, tasks, trial_specs(methods, tasks, SETTINGS, a.trials, a.first_trial)
+
+
+def sweep_both(a) -> float:
+    """Tables III and IV's trials as one sweep, seed by seed (a trial they share runs once): stopped anywhere, both
+    tables have every cell at the same count, give or take one. Returns its wall time [s]."""
+    merged: dict[str, tuple[int, pool.Spec]] = {}
+    for which in ("table3", "table4"):
+        for s in table_specs(which, a)[2]:
+            merged.setdefault(s.key, (s.params["seed"], s))
+    specs = [s for _, s in sorted(merged.values(), key=lambda v: v[0])]  # stable: table order within a seed
+    t0 = time.monotonic()
+    run_trials(specs, a.cache, workers=a.workers, address=a.address, progress=not a.quiet, keep_logs=a.keep_logs)
+    return time.monotonic() - t0
+
+
+def sweep(which: str, a, command: str, log=print) -> dict:
+    """One success table: its trials (cached, resumable) and its results files."""
+    methods, tasks, specs = table_specs(which, a)
     t0 = time.monotonic()
     recs = run_trials(specs, a.cache, workers=a.workers, address=a.address, progress=not a.quiet,
                       keep_logs=a.keep_logs)
@@ -490,7 +520,8 @@ def main(argv=None) -> int:
     from .env import hil_ready
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0], epilog=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("table", choices=("table1", "table2", "table3", "table4", "all"))
+    ap.add_argument("table", choices=("table1", "table2", "table3", "table4", "tables34", "all"),
+                    help="tables34: Tables III and IV as one sweep, seed by seed (all: every table)")
     ap.add_argument("--weights", nargs="+", default=[DEFAULT_WEIGHTS],
                     help="weight files or folders of <name>.taow (default: the shipped weights/)")
     ap.add_argument("--trials", type=int, default=30, help="trials per cell of Tables III/IV (the paper: 30)")
@@ -513,7 +544,10 @@ def main(argv=None) -> int:
     a.commit = commit_id()  # before any results file is (re)written: writing them makes the tree dirty
     os.makedirs(a.out, exist_ok=True)
     command = "tools/eval.py " + " ".join(shlex.quote(x) for x in (argv if argv is not None else sys.argv[1:]))
-    tables = ("table1", "table2", "table3", "table4") if a.table == "all" else (a.table,)
+    tables = {"all": ("table1", "table2", "table3", "table4"), "tables34": ("table3", "table4")}.get(a.table, (a.table,))
+    if "table3" in tables and "table4" in tables:
+        both_s = sweep_both(a)  # the two tables below then find every trial in the cache
+        print(f"eval: Tables III + IV sweep {both_s / 60:.1f} min wall")
     errors = 0
     for t in tables:
         r = sweep(t, a, command) if t in ("table3", "table4") else offline(t, a, command)
