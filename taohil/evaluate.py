@@ -198,6 +198,8 @@ class Cell:
     failures: dict = dataclasses.field(default_factory=dict)  # failure code -> count
     watchdogs: int = 0  # trials in which a lockstep watchdog of the firmware fired (chunk or feedback late: the
                         # trial is no function of its seed after it)
+    ended: list = dataclasses.field(default_factory=list)  # per trial that ran through: (code, criterion, its
+                        # value, peak |F| at the wrist [N], share of the episode in contact), as the emulator says
 
     @property
     def rate(self) -> float:
@@ -221,6 +223,10 @@ def cells(methods: list[Method], tasks, settings, records: list[dict]) -> dict[t
             continue
         c.trials += 1
         c.watchdogs += int(bool(r["ok"] and r["result"].get("watchdog")))
+        if r["ok"]:
+            res = r["result"]
+            c.ended.append((res["code"], res.get("criterion") or "", res.get("value"), res.get("force_peak_N"),
+                            res.get("contact_fraction")))
         if r["ok"] and r["result"]["success"]:
             c.successes += 1
         else:
@@ -287,6 +293,31 @@ def failure_md(cs: dict) -> str:
         if c.trials and (c.failures or c.watchdogs):
             lines.append(f"| {c.method} | {c.task} | {c.setting} | "
                          + ", ".join(f"{k} ×{v}" for k, v in sorted(c.failures.items())) + f" | {c.watchdogs} |")
+    return "\n".join(lines) + "\n"
+
+
+def median(xs) -> float:
+    xs = sorted(xs)
+    n = len(xs)
+    return float("nan") if not n else xs[n // 2] if n % 2 else 0.5 * (xs[n // 2 - 1] + xs[n // 2])
+
+
+def process_md(cs: dict) -> str:
+    """Per cell and outcome code, how the trials ended by the emulator's own measures: the median of the value its
+    criterion measured (a code has its own criterion: the pump's not_pressed is judged by head travel, too_hard by
+    head force), of the peak wrist force and of the share of the episode in contact."""
+    lines = ["| method | task | setting | outcome | trials | criterion | its value (median) | peak \\|F\\| median [N] | "
+             "in contact (median share) |", "|---|---|---|---|---|---|---|---|---|"]
+    fmt = lambda v: "–" if v != v else f"{v:.3g}"  # noqa: E731 (nan: not recorded)
+    num = lambda xs: [float(x) for x in xs if x is not None]  # noqa: E731
+    for c in cs.values():
+        by_code: dict[tuple, list] = {}
+        for e in c.ended:
+            by_code.setdefault((e[0], e[1]), []).append(e)
+        for (code, crit), es in sorted(by_code.items()):
+            lines.append(f"| {c.method} | {c.task} | {c.setting} | {code} | {len(es)} | {crit or '–'} | "
+                         f"{fmt(median(num(e[2] for e in es)))} | {fmt(median(num(e[3] for e in es)))} | "
+                         f"{fmt(median(num(e[4] for e in es)))} |")
     return "\n".join(lines) + "\n"
 
 
@@ -366,7 +397,8 @@ def success_table(which: str, methods: list[Method], tasks, records: list[dict],
     with open(os.path.join(out, f"{which}.md"), "w") as f:
         f.write(header(title, command, methods, extra, commit) + body + "\n" +
                 ("## Against the targets\n\n" + "\n".join(f"- {v}" for v in verdicts) + "\n\n" if verdicts else "") +
-                "## Failures (the emulator's codes)\n\n" + failure_md(cs))
+                "## Failures (the emulator's codes)\n\n" + failure_md(cs) + "\n## How the trials ended (the emulator's "
+                "measures)\n\n" + process_md(cs))
     write_cells_csv(cs, os.path.join(out, f"{which}.csv"))
     png = plot_success(cs, methods, tasks, os.path.join(out, f"{which}_success.png"), title)
     return {"cells": {"/".join(k): dataclasses.asdict(c) for k, c in cs.items()}, "png": png, "verdicts": verdicts}

@@ -51,6 +51,24 @@ def test_cells_count_successes_failures_and_errors_and_apply_the_n_a_rule():
     assert all(int(k.split("/")[-1]) >= 100000 for k in keys)  # the evaluation seed range
 
 
+def test_how_trials_ended_is_told_per_outcome_code_with_its_own_criterion():
+    force = ev.Method("f.taow", "tao_force", "force", "FFILM", "a" * 64)
+    def ended(seed, code, crit, value, peak, contact):
+        r = rec(f"{force.key}/pump/id/{seed}", success=code == "done", code=code)
+        r["result"].update(criterion=crit, value=value, force_peak_N=peak, contact_fraction=contact)
+        return r
+    records = [ended(100000, "too_hard", "head force [N]", 30.0, 40.0, 0.5),
+               ended(100001, "too_hard", "head force [N]", 50.0, 60.0, 0.7),
+               ended(100002, "too_hard", "head force [N]", 70.0, 65.0, 0.9),
+               ended(100003, "not_pressed", "head travel [m]", 0.004, 3.0, 0.1),
+               rec(f"{force.key}/pump/id/100004", ok=False)]  # did not run through: no measures
+    md = ev.process_md(ev.cells([force], ("pump",), ("id",), records))
+    rows = [[x.strip() for x in ln.strip("|").split("|")] for ln in md.splitlines()[2:]]
+    assert rows == [["tao_force", "pump", "id", "not_pressed", "1", "head travel [m]", "0.004", "3", "0.1"],
+                    ["tao_force", "pump", "id", "too_hard", "3", "head force [N]", "50", "60", "0.7"]]
+    assert ev.median([4.0, 1.0, 3.0, 2.0]) == 2.5 and ev.median([]) != ev.median([])
+
+
 def test_wilson_intervals_match_the_closed_form():
     lo, hi = ev.wilson(15, 30)
     assert abs(lo - 0.3315) < 5e-4 and abs(hi - 0.6685) < 5e-4
