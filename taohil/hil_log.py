@@ -20,6 +20,8 @@ ARMS = {0: "RIGHT", 1: "LEFT"}
 # Words of the firmware's lockstep watchdog events (WARN, fired by the wall clock): the chunk the policy did not
 # answer in time (io_cycle.c), the feedback that did not follow its SYNC in time (IO_LOCKSTEP_FEEDBACK_TEXT,
 # tao/io_loop.h). From the cycle one fired, a lockstep run is no function of its inputs.
+# The firmware's lockstep watchdog events, by their words (firmware/io/include/tao/io_loop.h: IO_LOCKSTEP_CHUNK_TEXT,
+# IO_LOCKSTEP_FEEDBACK_TEXT; a test holds the two to each other).
 LOCKSTEP_WATCHDOG_TEXTS = ("no chunk from the policy within --chunk-wait-ms", "the cycle ran on the previous feedback")
 MODES = {0: "INIT", 1: "HOLD", 2: "RUN", 3: "FAULT"}
 

@@ -5,6 +5,8 @@ robot's reports; the firmware's mode (its record), the frames it sends and what 
 Bounds: positions cross the bus at 1e-5 rad (JOINT_STATE and JOINT_CMD, rounded to nearest: 5e-6 each way), so
 "the command is the frozen arm" holds to 1e-5 rad; a step of what the robot applies is at most qd_max dt (the
 firmware's limiter) plus that quantisation."""
+import os
+
 import numpy as np
 import pytest
 
@@ -359,3 +361,14 @@ def test_a_lockstep_period_whose_feedback_comes_late_is_said_counted_and_refused
     assert stale == list(late), stale
     why = record.lockstep_broken(fl.events, [], 300)
     assert why is not None and "cycle 150" in why, why
+
+
+def test_the_watchdog_words_the_recorders_look_for_are_the_firmwares():
+    """taohil.hil_log.LOCKSTEP_WATCHDOG_TEXTS against the defines the firmware's events are built from: a reworded
+    event would otherwise let a broken recording or trial through unnoticed."""
+    import re
+    from taohil.env import ROOT
+    with open(os.path.join(ROOT, "firmware", "io", "include", "tao", "io_loop.h")) as f:
+        defines = dict(re.findall(r'#define (IO_LOCKSTEP_\w+_TEXT) "([^"]+)"', f.read()))
+    assert set(hil_log.LOCKSTEP_WATCHDOG_TEXTS) == {defines["IO_LOCKSTEP_CHUNK_TEXT"],
+                                                    defines["IO_LOCKSTEP_FEEDBACK_TEXT"]}

@@ -164,7 +164,7 @@ void fw_cycle(fw_t *fw, int64_t cycle, int64_t t_us, const int fresh[IO_NARMS], 
         if (waited >= fw->opt.chunk_wait_us) {
           fw->policy_alive = 0;
           fw_post_event(fw, t_us, cycle, fw->opt.arms[a], TAO_EVENT_T_KIND_WARN, fw->out[a].mode, fw->out[a].mode, 0,
-                     "no chunk from the policy within --chunk-wait-ms: running on without waiting (watchdog)");
+                     IO_LOCKSTEP_CHUNK_TEXT ": running on without waiting (watchdog)");
           break;
         }
         fw->chunk_retries++;

@@ -107,9 +107,11 @@ typedef struct {
   int have_cycle;
 } fw_t;
 
-/* The words of the WARN event of a lockstep cycle run without its feedback (io_drivers.c); the recorders refuse a
- * run that has it (host_policy.data.record.lockstep_broken, taohil.evaluate). */
+/* The words of the WARN events of the lockstep watchdogs: a cycle run without its feedback (io_drivers.c), and no
+ * chunk within --chunk-wait-ms (io_cycle.c). The recorders refuse a run that has either and the evaluation counts
+ * it (taohil.hil_log.LOCKSTEP_WATCHDOG_TEXTS holds the same words). */
 #define IO_LOCKSTEP_FEEDBACK_TEXT "the cycle ran on the previous feedback"
+#define IO_LOCKSTEP_CHUNK_TEXT "no chunk from the policy within --chunk-wait-ms"
 
 /* Load config (per arm), init cores, open buses and LCM, write the record meta. 0 or -1 with msg. */
 int fw_init(fw_t *fw, const fw_options_t *o, char *msg, size_t msg_len);
