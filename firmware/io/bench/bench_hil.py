@@ -4,7 +4,8 @@
 1. Lockstep real-time factor, one arm and two arms: simulated seconds per wall second of the whole loop
    (emulator physics + CAN FD over the udp bus + firmware core step + record log + synchronous policy),
    TAO_BENCH_HIL_REPEAT (3) episodes each, the median against the target (every run printed).
-   Targets: >= 10x real time for one arm (issue 6) and for two arms (issue 21).
+   Targets: >= 10x real time for one arm (issue 6) and for two arms (issue 21), cameras off (the loop they were
+   set for); the same with the cameras on is printed beside them (their target, >= 5x, is bench_render's).
 2. The LCM C<->C round trip (bench_lcm_rtt, run here, in the same netns, right before 3.): the anchor of 3.
 3. A 60 s real-time episode (emulator and firmware on their own 1 kHz clocks; SCHED_FIFO + mlockall where
    permitted, i.e. as root, see scripts/netns.sh): the firmware's wake-up lateness p50/p99/p99.9/max and missed
@@ -79,8 +80,11 @@ def quantiles(a) -> str:
 
 def lockstep_rtf():
     print(f"=== lockstep real-time factor ({SECONDS:.0f} s simulated, {REPEAT} episodes each; emulator + CAN + firmware"
-          " + record + sync policy; process start-up not counted)")
-    for name, extra, target in (("one arm", [], "issue 6"), ("two arms", ["--arms", "both"], "issue 21")):
+          " + record + sync policy; process start-up not counted). The targets are the loop's without cameras, as"
+          " they were set (the cameras' own lockstep target is bench_render's, issue 14); with them for reference")
+    for name, extra, target in (("one arm", ["--cameras", "off"], "issue 6"),
+                                ("two arms", ["--cameras", "off", "--arms", "both"], "issue 21"),
+                                ("one arm, 3 cameras", [], None), ("two arms, cameras", ["--arms", "both"], None)):
         runs = []
         for i in range(REPEAT):
             with tempfile.TemporaryDirectory() as d:
@@ -92,8 +96,8 @@ def lockstep_rtf():
             continue
         med = float(np.median(runs))
         print(f"{name + ':':9} {med:.1f}x real time (median; runs {', '.join(f'{x:.1f}' for x in runs)}; load {load()})"
-              f"{'  one emulator per arm, each on its own bus' if extra else ''}"
-              f" -> target >= 10x ({target}): {met(med >= 10)}")
+              f"{'  one emulator per arm, each on its own bus' if '--arms' in extra else ''}"
+              + (f" -> target >= 10x ({target}): {met(med >= 10)}" if target else ""))
 
 
 def lcm_anchor():
