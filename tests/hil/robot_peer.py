@@ -10,6 +10,7 @@ firmware sent, so a test can check what the robot *applied*, not only what the f
 from __future__ import annotations
 
 import dataclasses
+import gc
 import math
 import os
 import subprocess
@@ -221,6 +222,11 @@ def drive_realtime(tmp_path, bus_spec: str, periods: int, sync_gap: tuple[int, i
     last_sync_us = None
     applied = [list(HOME)]
     sent: dict[int, list[float]] = {}
+    # A real-time peer must not stall: a full collection of the cyclic GC walks every object of this process, and
+    # after the suite's training and dataset tests that takes several ms. One that fell into a 7-period silence
+    # stretched it past the firmware's 10-cycle SYNC watchdog (the same silence failed every full-suite run).
+    gc.collect()
+    gc.disable()
     try:
         time.sleep(0.5)
         t0 = time.monotonic_ns()
@@ -256,6 +262,7 @@ def drive_realtime(tmp_path, bus_spec: str, periods: int, sync_gap: tuple[int, i
             if k % 100 == 0:
                 peer.send("HEARTBEAT_ROBOT", NODE_STATE=2, UPTIME_MS=k)
     finally:
+        gc.enable()
         peer.close()
         fw.terminate()
         out, _ = fw.communicate(timeout=30)
