@@ -256,6 +256,13 @@ static int well_formed(ssize_t n, struct canfd_frame *f) {
   return 0;
 }
 
+/* A receive syscall failed (errno): kept and counted. */
+static int rx_failed(tao_can_bus_t *bus) {
+  bus->last_errno = errno;
+  bus->stats.rx_errors++;
+  return TAO_CAN_EIO;
+}
+
 int tao_can_recv(tao_can_bus_t *bus, struct canfd_frame *frame, uint64_t *t_ns, int64_t timeout_us) {
   if (!bus || bus->fd < 0 || !frame) return TAO_CAN_EINVAL;
   const uint64_t start = timeout_us > 0 ? tao_can_now_ns() : 0;
@@ -301,9 +308,7 @@ int tao_can_recv(tao_can_bus_t *bus, struct canfd_frame *frame, uint64_t *t_ns, 
       const int pr = ppoll(&pfd, 1, wait_p, NULL);
       if (pr < 0) {
         if (errno == EINTR) continue;
-        bus->last_errno = errno;
-        bus->stats.rx_errors++;
-        return TAO_CAN_EIO;
+        return rx_failed(bus);
       }
       if (pr == 0) return TAO_CAN_TIMEOUT;
     }
@@ -311,9 +316,7 @@ int tao_can_recv(tao_can_bus_t *bus, struct canfd_frame *frame, uint64_t *t_ns, 
     if (got > 0) continue;
     if (got < 0) {
       if (errno == EINTR) continue;
-      bus->last_errno = errno;
-      bus->stats.rx_errors++;
-      return TAO_CAN_EIO;
+      return rx_failed(bus);
     }
     if (timeout_us == 0) return TAO_CAN_TIMEOUT;
     /* readable, yet nothing to read (another reader of the socket, a spurious wake-up): wait again */
