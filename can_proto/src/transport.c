@@ -268,25 +268,21 @@ int tao_can_recv(tao_can_bus_t *bus, struct canfd_frame *frame, uint64_t *t_ns, 
   const uint64_t start = timeout_us > 0 ? tao_can_now_ns() : 0;
   for (;;) {
     while (bus->rxq_head < bus->rxq_len) {
-      struct canfd_frame *f = &bus->rxq[bus->rxq_head].frame;
-      const int32_t size = bus->rxq[bus->rxq_head].size;
-      const int own = bus->rxq[bus->rxq_head].own;
-      const uint64_t stamp = bus->rxq[bus->rxq_head].stamp_ns;
-      bus->rxq_head++;
-      if (own) { /* without the kernel filter (SO_ATTACH_FILTER refused) our own frames arrive: dropped, counted */
+      tao_can_rx_entry_t *e = &bus->rxq[bus->rxq_head++];
+      if (e->own) { /* without the kernel filter (SO_ATTACH_FILTER refused) our own frames arrive: dropped, counted */
         bus->stats.rx_own++;
         continue;
       }
-      if (!well_formed(size, f)) {
+      if (!well_formed(e->size, &e->frame)) {
         bus->stats.rx_malformed++;
         continue;
       }
-      if (bus->kind == TAO_CAN_KIND_UDP && !tao_can_filters_pass(bus, f)) {
+      if (bus->kind == TAO_CAN_KIND_UDP && !tao_can_filters_pass(bus, &e->frame)) {
         bus->stats.rx_filtered++;
         continue;
       }
-      *frame = *f;
-      if (t_ns) *t_ns = stamp ? stamp : tao_can_now_ns();
+      *frame = e->frame;
+      if (t_ns) *t_ns = e->stamp_ns ? e->stamp_ns : tao_can_now_ns();
       bus->stats.rx_frames++;
       return TAO_CAN_OK;
     }

@@ -70,6 +70,14 @@ typedef struct {
   uint64_t rx_errors;     /* other receive errors */
 } tao_can_stats_t;
 
+/* One received frame waiting in the handle (tao_can_bus_t.rxq). */
+typedef struct {
+  struct canfd_frame frame;
+  int32_t size;      /* the datagram/read size */
+  int32_t own;       /* udp: from this node's own send socket (recv_own off, no kernel filter) */
+  uint64_t stamp_ns; /* the kernel's receive stamp on CLOCK_MONOTONIC; 0: none */
+} tao_can_rx_entry_t;
+
 /* The handle (caller storage; fields are read-only for users). */
 typedef struct {
   int fd;
@@ -86,15 +94,9 @@ typedef struct {
   tao_can_filter_t filters[TAO_CAN_MAX_FILTERS];
   tao_can_stats_t stats;
   int last_errno;
-  /* Received, not yet handed out (rxq_head < rxq_len): the datagram/read size (< 0 never stored), the kernel's
-   * receive stamp on CLOCK_MONOTONIC (0: none), and udp: whether it came from our own send socket. */
+  /* Frames read from the socket, not yet handed out: rxq[rxq_head .. rxq_len). */
   unsigned rxq_head, rxq_len;
-  struct {
-    struct canfd_frame frame;
-    int32_t size;
-    int32_t own;
-    uint64_t stamp_ns;
-  } rxq[TAO_CAN_RXQ];
+  tao_can_rx_entry_t rxq[TAO_CAN_RXQ];
 } tao_can_bus_t;
 
 /* Open a bus (see the spec grammar above). opts may be NULL. On error the handle is left closed (fd -1). */
