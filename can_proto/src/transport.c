@@ -2,7 +2,6 @@
 #define _GNU_SOURCE
 #include <errno.h>
 #include <linux/can/raw.h>
-#include <netinet/in.h>
 #include <poll.h>
 #include <stdio.h>
 #include <string.h>
@@ -34,57 +33,30 @@ uint64_t tao_can_now_ns(void) {
   return (uint64_t)ts.tv_sec * 1000000000ull + (uint64_t)ts.tv_nsec;
 }
 
-/* The kernel's receive stamp of one message (SO_TIMESTAMPNS: CLOCK_REALTIME) on CLOCK_MONOTONIC, moved by the
- * clocks' offset at (now_rt, now_mono); 0 when the message carries none. */
-static uint64_t mono_stamp(struct msghdr *msg, const struct timespec *now_rt, int64_t now_mono) {
-  for (struct cmsghdr *c = CMSG_FIRSTHDR(msg); c; c = CMSG_NXTHDR(msg, c)) {
-    if (c->cmsg_level != SOL_SOCKET || c->cmsg_type != SCM_TIMESTAMPNS) continue;
-    struct timespec rt;
-    memcpy(&rt, CMSG_DATA(c), sizeof rt);
-    const int64_t age = ((int64_t)now_rt->tv_sec - (int64_t)rt.tv_sec) * 1000000000LL + (now_rt->tv_nsec - rt.tv_nsec);
-    if (age >= 0 && age < now_mono) return (uint64_t)(now_mono - age);
-  }
-  return 0;
-}
-
-/* What is queued in the socket, up to TAO_CAN_RXQ frames, into the handle's queue with one recvmmsg that never
- * waits. Returns how many (> 0), 0 when none was queued, < 0 on a socket error (errno). */
-static int fill_rxq(tao_can_bus_t *bus) {
-  const int udp = bus->kind == TAO_CAN_KIND_UDP;
-  struct mmsghdr mm[TAO_CAN_RXQ];
-  struct iovec iov[TAO_CAN_RXQ];
-  struct sockaddr_in from[TAO_CAN_RXQ];
+ssize_t tao_can_recv_stamped(int fd, void *buf, size_t len, int flags, void *from, socklen_t *fromlen,
+                             uint64_t *stamp_ns) {
+  struct iovec iov = {.iov_base = buf, .iov_len = len};
   union {
     char buf[CMSG_SPACE(sizeof(struct timespec))];
     struct cmsghdr align;
-  } ctl[TAO_CAN_RXQ];
-  memset(mm, 0, sizeof mm);
-  for (unsigned i = 0; i < TAO_CAN_RXQ; ++i) {
-    iov[i].iov_base = &bus->rxq[i].frame;
-    iov[i].iov_len = sizeof(struct canfd_frame);
-    mm[i].msg_hdr.msg_name = udp ? &from[i] : NULL;
-    mm[i].msg_hdr.msg_namelen = udp ? sizeof from[i] : 0;
-    mm[i].msg_hdr.msg_iov = &iov[i];
-    mm[i].msg_hdr.msg_iovlen = 1;
-    mm[i].msg_hdr.msg_control = ctl[i].buf;
-    mm[i].msg_hdr.msg_controllen = sizeof ctl[i].buf;
+  } ctl;
+  struct msghdr msg = {.msg_name = from, .msg_namelen = fromlen ? *fromlen : 0, .msg_iov = &iov, .msg_iovlen = 1,
+                       .msg_control = ctl.buf, .msg_controllen = sizeof(ctl.buf)};
+  const ssize_t n = recvmsg(fd, &msg, flags);
+  if (fromlen) *fromlen = msg.msg_namelen;
+  *stamp_ns = 0;
+  if (n < 0) return n;
+  for (struct cmsghdr *c = CMSG_FIRSTHDR(&msg); c; c = CMSG_NXTHDR(&msg, c)) {
+    if (c->cmsg_level != SOL_SOCKET || c->cmsg_type != SCM_TIMESTAMPNS) continue;
+    struct timespec rt, now_rt, now_mono;
+    memcpy(&rt, CMSG_DATA(c), sizeof rt);
+    /* The kernel stamps on CLOCK_REALTIME; moved to CLOCK_MONOTONIC by the clocks' offset now. */
+    clock_gettime(CLOCK_REALTIME, &now_rt);
+    clock_gettime(CLOCK_MONOTONIC, &now_mono);
+    const int64_t age = ((int64_t)now_rt.tv_sec - (int64_t)rt.tv_sec) * 1000000000LL + (now_rt.tv_nsec - rt.tv_nsec);
+    const int64_t mono = (int64_t)now_mono.tv_sec * 1000000000LL + now_mono.tv_nsec;
+    if (age >= 0 && age < mono) *stamp_ns = (uint64_t)(mono - age);
   }
-  bus->rxq_head = bus->rxq_len = 0;
-  /* MSG_TRUNC (udp): each datagram's real size comes back, so an oversized one is seen as malformed. */
-  const int n = recvmmsg(bus->fd, mm, TAO_CAN_RXQ, MSG_DONTWAIT | (udp ? MSG_TRUNC : 0), NULL);
-  if (n < 0) return (errno == EAGAIN || errno == EWOULDBLOCK) ? 0 : -1;
-  struct timespec now_rt, now_mono;
-  clock_gettime(CLOCK_REALTIME, &now_rt);
-  clock_gettime(CLOCK_MONOTONIC, &now_mono);
-  const int64_t mono = (int64_t)now_mono.tv_sec * 1000000000LL + now_mono.tv_nsec;
-  for (int i = 0; i < n; ++i) {
-    const size_t got = mm[i].msg_len;
-    if (got < sizeof(struct canfd_frame)) memset((uint8_t *)&bus->rxq[i].frame + got, 0, sizeof(struct canfd_frame) - got);
-    bus->rxq[i].size = got > INT32_MAX ? INT32_MAX : (int32_t)got;
-    bus->rxq[i].stamp_ns = mono_stamp(&mm[i].msg_hdr, &now_rt, mono);
-    bus->rxq[i].own = udp && !bus->recv_own && tao_can_udp_is_own(bus, &from[i], mm[i].msg_hdr.msg_namelen);
-  }
-  bus->rxq_len = (unsigned)n;
   return n;
 }
 
@@ -182,17 +154,6 @@ int tao_can_filters_pass(const tao_can_bus_t *bus, const struct canfd_frame *f) 
   return 0;
 }
 
-/* A frame the kernel did not take: counted by why. */
-static int tx_refused(tao_can_bus_t *bus, ssize_t n) {
-  if (n < 0 && (errno == EAGAIN || errno == EWOULDBLOCK || errno == ENOBUFS)) {
-    bus->stats.tx_full++;
-    return TAO_CAN_TXFULL;
-  }
-  bus->last_errno = (n < 0) ? errno : EIO;
-  bus->stats.tx_errors++;
-  return TAO_CAN_EIO;
-}
-
 int tao_can_send(tao_can_bus_t *bus, const struct canfd_frame *frame) {
   if (!bus || bus->fd < 0 || !frame || !tao_can_len_valid(frame->len)) return TAO_CAN_EINVAL;
   ssize_t n;
@@ -205,40 +166,13 @@ int tao_can_send(tao_can_bus_t *bus, const struct canfd_frame *frame) {
     bus->stats.tx_frames++;
     return TAO_CAN_OK;
   }
-  return tx_refused(bus, n);
-}
-
-int tao_can_send_many(tao_can_bus_t *bus, const struct canfd_frame *frames, unsigned n) {
-  if (!bus || bus->fd < 0 || (n > 0 && !frames)) return TAO_CAN_EINVAL;
-  for (unsigned i = 0; i < n; ++i) {
-    if (!tao_can_len_valid(frames[i].len)) return TAO_CAN_EINVAL;
+  if (n < 0 && (errno == EAGAIN || errno == EWOULDBLOCK || errno == ENOBUFS)) {
+    bus->stats.tx_full++;
+    return TAO_CAN_TXFULL;
   }
-  int rc = TAO_CAN_OK;
-  unsigned i = 0;
-  while (i < n) {
-    enum { kBatch = 16 };
-    struct mmsghdr mm[kBatch];
-    struct iovec iov[kBatch];
-    const unsigned m = (n - i) < kBatch ? (n - i) : kBatch;
-    memset(mm, 0, sizeof mm);
-    for (unsigned j = 0; j < m; ++j) {
-      iov[j].iov_base = (void *)&frames[i + j];
-      iov[j].iov_len = CANFD_MTU;
-      mm[j].msg_hdr.msg_iov = &iov[j];
-      mm[j].msg_hdr.msg_iovlen = 1;
-    }
-    const int sent = sendmmsg(bus->tx_fd, mm, m, MSG_DONTWAIT);
-    if (sent > 0) {
-      bus->stats.tx_frames += (uint64_t)sent;
-      i += (unsigned)sent;
-      continue;
-    }
-    /* frames[i] was refused: counted and dropped as one tao_can_send would; the rest still go */
-    const int r = tx_refused(bus, sent < 0 ? -1 : 0);
-    if (rc == TAO_CAN_OK) rc = r;
-    ++i;
-  }
-  return rc;
+  bus->last_errno = (n < 0) ? errno : EIO;
+  bus->stats.tx_errors++;
+  return TAO_CAN_EIO;
 }
 
 /* One datagram/read that is not a well-formed frame is counted and skipped; never returned. */
@@ -256,66 +190,61 @@ static int well_formed(ssize_t n, struct canfd_frame *f) {
   return 0;
 }
 
-/* A receive syscall failed (errno): kept and counted. */
-static int rx_failed(tao_can_bus_t *bus) {
-  bus->last_errno = errno;
-  bus->stats.rx_errors++;
-  return TAO_CAN_EIO;
-}
-
 int tao_can_recv(tao_can_bus_t *bus, struct canfd_frame *frame, uint64_t *t_ns, int64_t timeout_us) {
   if (!bus || bus->fd < 0 || !frame) return TAO_CAN_EINVAL;
-  const uint64_t start = timeout_us > 0 ? tao_can_now_ns() : 0;
+  const uint64_t start = tao_can_now_ns();
   for (;;) {
-    while (bus->rxq_head < bus->rxq_len) {
-      tao_can_rx_entry_t *e = &bus->rxq[bus->rxq_head++];
-      if (e->own) { /* without the kernel filter (SO_ATTACH_FILTER refused) our own frames arrive: dropped, counted */
-        bus->stats.rx_own++;
-        continue;
+    /* ppoll, not poll: a real-time caller waits to its deadline to the microsecond, not to the next ms. */
+    struct timespec wait = {0, 0};
+    const struct timespec *wait_p = &wait;
+    if (timeout_us < 0) {
+      wait_p = NULL;
+    } else {
+      const uint64_t spent_ns = tao_can_now_ns() - start;
+      const uint64_t total_ns = (uint64_t)timeout_us * 1000u;
+      if (spent_ns < total_ns) {
+        wait.tv_sec = (time_t)((total_ns - spent_ns) / 1000000000u);
+        wait.tv_nsec = (long)((total_ns - spent_ns) % 1000000000u);
       }
-      if (!well_formed(e->size, &e->frame)) {
-        bus->stats.rx_malformed++;
-        continue;
-      }
-      if (bus->kind == TAO_CAN_KIND_UDP && !tao_can_filters_pass(bus, &e->frame)) {
-        bus->stats.rx_filtered++;
-        continue;
-      }
-      *frame = e->frame;
-      if (t_ns) *t_ns = e->stamp_ns ? e->stamp_ns : tao_can_now_ns();
-      bus->stats.rx_frames++;
-      return TAO_CAN_OK;
     }
-    if (timeout_us != 0) {
-      /* ppoll, not poll: a real-time caller waits to its deadline to the microsecond, not to the next ms. */
-      struct timespec wait = {0, 0};
-      const struct timespec *wait_p = &wait;
-      if (timeout_us < 0) {
-        wait_p = NULL;
-      } else {
-        const uint64_t spent_ns = tao_can_now_ns() - start;
-        const uint64_t total_ns = (uint64_t)timeout_us * 1000u;
-        if (spent_ns < total_ns) {
-          wait.tv_sec = (time_t)((total_ns - spent_ns) / 1000000000u);
-          wait.tv_nsec = (long)((total_ns - spent_ns) % 1000000000u);
-        }
-      }
-      struct pollfd pfd = {.fd = bus->fd, .events = POLLIN, .revents = 0};
-      const int pr = ppoll(&pfd, 1, wait_p, NULL);
-      if (pr < 0) {
-        if (errno == EINTR) continue;
-        return rx_failed(bus);
-      }
-      if (pr == 0) return TAO_CAN_TIMEOUT;
-    }
-    const int got = fill_rxq(bus);
-    if (got > 0) continue;
-    if (got < 0) {
+    struct pollfd pfd = {.fd = bus->fd, .events = POLLIN, .revents = 0};
+    const int pr = ppoll(&pfd, 1, wait_p, NULL);
+    if (pr < 0) {
       if (errno == EINTR) continue;
-      return rx_failed(bus);
+      bus->last_errno = errno;
+      bus->stats.rx_errors++;
+      return TAO_CAN_EIO;
     }
-    if (timeout_us == 0) return TAO_CAN_TIMEOUT;
-    /* readable, yet nothing to read (another reader of the socket, a spurious wake-up): wait again */
+    if (pr == 0) return TAO_CAN_TIMEOUT;
+    struct canfd_frame f;
+    memset(&f, 0, sizeof(f));
+    ssize_t n;
+    int accept = 1;
+    uint64_t stamp = 0;
+    if (bus->kind == TAO_CAN_KIND_SOCKETCAN) {
+      n = tao_can_recv_stamped(bus->fd, &f, sizeof(f), 0, NULL, NULL, &stamp);
+    } else {
+      accept = tao_can_udp_read(bus, &f, &n, &stamp);
+    }
+    if (n < 0) {
+      if (errno == EAGAIN || errno == EINTR) continue;
+      bus->last_errno = errno;
+      bus->stats.rx_errors++;
+      return TAO_CAN_EIO;
+    }
+    if (!accept) continue; /* own frame, counted by the udp back end */
+    if (!well_formed(n, &f)) {
+      bus->stats.rx_malformed++;
+      continue;
+    }
+    if (bus->kind == TAO_CAN_KIND_UDP && !tao_can_filters_pass(bus, &f)) {
+      bus->stats.rx_filtered++;
+      continue;
+    }
+    *frame = f;
+    if (t_ns) *t_ns = stamp ? stamp : tao_can_now_ns();
+    bus->stats.rx_frames++;
+    return TAO_CAN_OK;
   }
 }
 

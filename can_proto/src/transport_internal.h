@@ -12,8 +12,12 @@ int tao_can_socketcan_available(const char *name);
 int tao_can_socketcan_set_filters(tao_can_bus_t *bus);
 int tao_can_filters_pass(const tao_can_bus_t *bus, const struct canfd_frame *f);
 uint64_t tao_can_now_ns(void);
-/* udp: 1 when a datagram from `from` (namelen bytes of it) came from this node's own send socket. */
-int tao_can_udp_is_own(const tao_can_bus_t *bus, const void *from, socklen_t namelen);
+/* recvmsg of one frame/datagram into buf; *stamp_ns = the kernel's receive time (SO_TIMESTAMPNS) on
+ * CLOCK_MONOTONIC, 0 if it gave none. from/fromlen as for recvfrom (NULL for none). */
+ssize_t tao_can_recv_stamped(int fd, void *buf, size_t len, int flags, void *from, socklen_t *fromlen,
+                             uint64_t *stamp_ns);
+/* Read one datagram into f (*n = its size or -1); returns 0 when it was our own frame (dropped, counted). */
+int tao_can_udp_read(tao_can_bus_t *bus, struct canfd_frame *f, ssize_t *n, uint64_t *stamp_ns);
 /* Attach the kernel filter that drops our own datagrams; 1 if attached (else they are dropped after recvfrom). */
 int tao_can_udp_drop_own_in_kernel(tao_can_bus_t *bus);
 #endif

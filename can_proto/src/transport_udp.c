@@ -107,9 +107,18 @@ int tao_can_udp_drop_own_in_kernel(tao_can_bus_t *bus) {
   return bus->udp_own_in_kernel;
 }
 
-int tao_can_udp_is_own(const tao_can_bus_t *bus, const void *from, socklen_t namelen) {
-  struct sockaddr_in a;
-  if (namelen < sizeof a) return 0; /* not an IPv4 peer (the fuzz harness's Unix socket pair): never ours */
-  memcpy(&a, from, sizeof a);
-  return a.sin_family == AF_INET && a.sin_addr.s_addr == htonl(INADDR_LOOPBACK) && ntohs(a.sin_port) == bus->own_port;
+int tao_can_udp_read(tao_can_bus_t *bus, struct canfd_frame *f, ssize_t *n, uint64_t *stamp_ns) {
+  struct sockaddr_in from;
+  socklen_t fl = sizeof(from);
+  /* MSG_TRUNC: the real datagram size comes back, so an oversized datagram is seen as malformed. */
+  *n = tao_can_recv_stamped(bus->fd, f, sizeof(*f), MSG_TRUNC, &from, &fl, stamp_ns);
+  if (*n < 0) return 1;
+  /* Without the kernel filter (SO_ATTACH_FILTER refused) our own frames arrive here: dropped and counted. */
+  const int own = fl >= sizeof(from) && from.sin_addr.s_addr == htonl(INADDR_LOOPBACK) &&
+                  ntohs(from.sin_port) == bus->own_port;
+  if (own && !bus->recv_own) {
+    bus->stats.rx_own++;
+    return 0;
+  }
+  return 1;
 }

@@ -227,37 +227,4 @@ TEST(CanUdp, ProtocolFramesSurviveTheBusBitForBit) {
   tao_can_close(&robot);
 }
 
-TEST(CanUdp, SendManyKeepsTheOrderAndOneReadTakesEveryQueuedFrame) {
-  tao_can_bus_t tx, rx;
-  ASSERT_EQ(tao_can_open(&tx, bus_spec(1).c_str(), nullptr), TAO_CAN_OK);
-  ASSERT_EQ(tao_can_open(&rx, bus_spec(1).c_str(), nullptr), TAO_CAN_OK);
-  // More than one sendmmsg batch (16) and more than one receive queue's worth (TAO_CAN_RXQ).
-  constexpr unsigned kN = 21;
-  canfd_frame out[kN];
-  for (unsigned i = 0; i < kN; ++i) out[i] = frame(0x200u + i, static_cast<uint8_t>(3 * i));
-  canfd_frame bad[2] = {out[0], out[1]};
-  bad[1].len = 13;  // not a CAN FD length: the whole call is refused, nothing goes out
-  EXPECT_EQ(tao_can_send_many(&tx, bad, 2), TAO_CAN_EINVAL);
-  ASSERT_EQ(tao_can_send_many(&tx, out, kN), TAO_CAN_OK);
-  EXPECT_EQ(tx.stats.tx_frames, kN);
-  canfd_frame f{};
-  uint64_t t_prev = 0;
-  for (unsigned i = 0; i < kN; ++i) {
-    uint64_t t = 0;
-    ASSERT_EQ(tao_can_recv(&rx, &f, &t, i == 0 ? kWaitUs : 0), TAO_CAN_OK) << "frame " << i;
-    EXPECT_EQ(std::memcmp(&f, &out[i], sizeof f), 0) << "frame " << i << ": order or bytes changed";
-    EXPECT_GE(t, t_prev) << "receive stamps go forward";
-    t_prev = t;
-    // Loopback delivers during the sender's syscall, so all kN were queued: each read takes a full queue.
-    if (i == 0) {
-      EXPECT_EQ(rx.rxq_len, static_cast<unsigned>(TAO_CAN_RXQ)) << "the first read took fewer than a queue";
-    }
-  }
-  EXPECT_EQ(tao_can_recv(&rx, &f, nullptr, 0), TAO_CAN_TIMEOUT);
-  EXPECT_EQ(rx.stats.rx_frames, kN);
-  EXPECT_EQ(rx.stats.rx_malformed + rx.stats.rx_filtered + rx.stats.rx_own, 0u);
-  tao_can_close(&tx);
-  tao_can_close(&rx);
-}
-
 }  // namespace

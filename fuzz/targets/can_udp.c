@@ -1,9 +1,9 @@
-/* libFuzzer target: the udp bus's datagram reader (tao_can_recv: recvmmsg with MSG_TRUNC into the handle's
- * queue, the kernel receive stamps, the frame-shape checks, the accept list) and behind it CAN decode + E2E. The input is
+/* libFuzzer target: the udp bus's datagram reader (tao_can_recv: recvmsg with MSG_TRUNC, the kernel receive stamp,
+ * the frame-shape checks, the accept list) and behind it CAN decode + E2E. The input is
  *   [setup] then datagrams, each [n] [n bytes] (n 0..255, cut at the end of the input)
  * setup bit 0: an accept list of two IDs (SYNC, JOINT_STATE) is set; bit 1: a valid E2E CRC is stamped into
  * every 72-byte datagram that carries a CAN FD frame of len >= 3 (as in can_frames.c).
- * The handle reads from one end of a Unix datagram socket pair instead of the multicast group: the same recvmmsg
+ * The handle reads from one end of a Unix datagram socket pair instead of the multicast group: the same recvmsg
  * path and datagram semantics (MSG_TRUNC gives the real size), no network. Checks, besides can_check.h: every
  * datagram ends up counted exactly once (a frame, malformed or filtered), and what tao_can_recv returns is a
  * well-formed frame. */

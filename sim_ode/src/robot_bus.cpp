@@ -39,11 +39,7 @@ std::string RobotBus::describe() const {
 
 void RobotBus::send(int rc, const struct canfd_frame& f) {
   // The encoder refuses NaN (rc < 0): nothing goes out, the firmware's watchdog sees the silence.
-  if (rc < 0 || nbatch_ >= kMaxPeriodFrames) {
-    ++n_.tx_fail;
-    return;
-  }
-  batch_[nbatch_++] = f;
+  if (rc < 0 || tao_can_send(&bus_, &f) != TAO_CAN_OK) ++n_.tx_fail;
 }
 
 void RobotBus::send_period(const Sim& sim, uint32_t k, bool lockstep) {
@@ -110,10 +106,6 @@ void RobotBus::send_period(const Sim& sim, uint32_t k, bool lockstep) {
     hb.uptime_ms = static_cast<uint32_t>(sim.time_s() * 1000.0);
     send(tao_can_encode_heartbeat(&tx_, TAO_CAN_NODE_ROBOT, &hb, &f), f);
   }
-  const uint64_t refused = bus_.stats.tx_full + bus_.stats.tx_errors;
-  if (tao_can_send_many(&bus_, batch_, nbatch_) == TAO_CAN_EINVAL) n_.tx_fail += nbatch_;
-  n_.tx_fail += bus_.stats.tx_full + bus_.stats.tx_errors - refused;
-  nbatch_ = 0;
   have_cmd_ = false;
   have_gripper_cmd_ = false;
 }

@@ -13,12 +13,8 @@
  *   "auto:vcan0" / "vcan0"  socketcan where the interface exists and PF_CAN works, else udp; tao_can_describe()
  *                       then says which was chosen.
  *
- * Threading: one bus handle per thread. No heap: the handle is caller storage. After tao_can_open nothing
- * allocates. Syscalls: send is one; send_many one for the lot; recv reads every frame already queued in the
- * socket with one recvmmsg (up to TAO_CAN_RXQ) into the handle and hands them out one per call, so draining k
- * queued frames costs one read and one more that finds none (plus a poll before the read when timeout_us != 0).
- * A caller that polls tao_can_fd() itself must therefore drain with timeout 0 until TAO_CAN_TIMEOUT first:
- * frames already in the handle do not make the fd readable.
+ * Threading: one bus handle per thread. No heap: the handle is caller storage. After tao_can_open, send and recv
+ * make exactly one syscall each (recv: poll + read when timeout_us > 0), never allocate.
  * Timestamps: CLOCK_MONOTONIC [ns] taken right after the frame was read (same clock for both transports).
  */
 #ifndef TAO_CAN_TRANSPORT_H
@@ -46,7 +42,6 @@ typedef enum { TAO_CAN_KIND_NONE = 0, TAO_CAN_KIND_SOCKETCAN = 1, TAO_CAN_KIND_U
 
 #define TAO_CAN_NAME_MAX 32    /* bus name incl. NUL, e.g. "vcan0" */
 #define TAO_CAN_MAX_FILTERS 16 /* accept list; no filter = accept every frame */
-#define TAO_CAN_RXQ 8          /* frames one receive syscall takes from the socket (a period's worth per bus) */
 
 /* Accept a frame when (frame.can_id & mask) == (id & mask); like struct can_filter. */
 typedef struct {
@@ -70,14 +65,6 @@ typedef struct {
   uint64_t rx_errors;     /* other receive errors */
 } tao_can_stats_t;
 
-/* One received frame waiting in the handle (tao_can_bus_t.rxq). */
-typedef struct {
-  struct canfd_frame frame;
-  int32_t size;      /* the datagram/read size */
-  int32_t own;       /* udp: from this node's own send socket (recv_own off, no kernel filter) */
-  uint64_t stamp_ns; /* the kernel's receive stamp on CLOCK_MONOTONIC; 0: none */
-} tao_can_rx_entry_t;
-
 /* The handle (caller storage; fields are read-only for users). */
 typedef struct {
   int fd;
@@ -94,9 +81,6 @@ typedef struct {
   tao_can_filter_t filters[TAO_CAN_MAX_FILTERS];
   tao_can_stats_t stats;
   int last_errno;
-  /* Frames read from the socket, not yet handed out: rxq[rxq_head .. rxq_len). */
-  unsigned rxq_head, rxq_len;
-  tao_can_rx_entry_t rxq[TAO_CAN_RXQ];
 } tao_can_bus_t;
 
 /* Open a bus (see the spec grammar above). opts may be NULL. On error the handle is left closed (fd -1). */
@@ -106,11 +90,6 @@ void tao_can_close(tao_can_bus_t *bus);
 /* Non-blocking send of one frame: frame->len must be a valid CAN FD length (0..8,12,16,20,24,32,48,64).
  * Returns TAO_CAN_OK, TAO_CAN_TXFULL (counted, dropped) or an error. */
 int tao_can_send(tao_can_bus_t *bus, const struct canfd_frame *frame);
-
-/* The same for n frames in order with one sendmmsg (a node's frames of one period). A frame the kernel refuses is
- * counted and dropped as by tao_can_send and the rest still go. Returns TAO_CAN_OK when all n went, else the
- * first failure's code (TAO_CAN_EINVAL for a bad length: nothing is sent then). */
-int tao_can_send_many(tao_can_bus_t *bus, const struct canfd_frame *frames, unsigned n);
 
 /* Receive one frame that passes the filters. timeout_us: 0 = poll once, < 0 = wait forever.
  * Classical CAN frames arrive as canfd_frame with flags 0 and len <= 8. *t_ns (may be NULL): when the frame

@@ -35,9 +35,6 @@
 const char *const io_arm_name[IO_NARMS] = {"RIGHT", "LEFT"};
 
 enum { kChunkRing = 8, kGainsRing = 4, kChunkRecRing = 32, kEncodeBuf = 1 << 16 };
-/* The record log's stdio buffer [bytes]: a two-arm cycle records ~3.5 KB, so stdio's default (4 KB) made it a
- * write(2) nearly every cycle; 64 KB is one per ~18 cycles (and a killed process loses at most that much). */
-enum { kLogBuf = 1 << 16 };
 
 typedef struct {
   io_lcm_t *io;
@@ -47,7 +44,6 @@ typedef struct {
 struct io_lcm {
   lcm_t *lcm;
   lcm_eventlog_t *log;
-  char *log_buf; /* kLogBuf, the log's stdio buffer: freed after the log is closed */
   pthread_t thread;
   int thread_started;
   int rx_fifo_errno; /* cfg.rx_priority > 0: 0 = granted */
@@ -499,8 +495,6 @@ io_lcm_t *io_lcm_start(const io_lcm_config_t *cfg, char *err, size_t errlen) {
       io_lcm_stop(io);
       return NULL;
     }
-    io->log_buf = (char *)malloc(kLogBuf); /* before the first write, as setvbuf requires; best effort */
-    if (io->log_buf) (void)setvbuf(io->log->f, io->log_buf, _IOFBF, kLogBuf);
     if (write_meta(io, cfg) != 0) {
       snprintf(err, errlen, "io_lcm: cannot write the meta record to %s", cfg->log_path);
       io_lcm_stop(io);
@@ -535,7 +529,6 @@ void io_lcm_stop(io_lcm_t *io) {
     pthread_join(io->thread, NULL);
   }
   if (io->log) lcm_eventlog_destroy(io->log);
-  free(io->log_buf);
   if (io->lcm) {
     for (int a = 0; a < io->narms; ++a) {
       if (io->subs[a]) lcm_unsubscribe(io->lcm, io->subs[a]);

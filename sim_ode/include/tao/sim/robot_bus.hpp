@@ -36,8 +36,7 @@ class RobotBus {
   std::string describe() const;
 
   // Start of period k: FAULT_ROBOT if the fault mask changed, SYNC, JOINT_STATE, WRENCH from the simulator's
-  // current state; HEARTBEAT every 100 periods. In that order, with one send syscall for the lot (the firmware
-  // then wakes once for the period's frames, not once per frame).
+  // current state; HEARTBEAT every 100 periods.
   void send_period(const Sim& sim, uint32_t k, bool lockstep);
   // Receive until a JOINT_CMD for period k is in or the deadline passes (CLOCK_MONOTONIC [ns]); with
   // stop_on_cmd = false (real time) keep draining until the deadline. True when a command for k arrived.
@@ -51,7 +50,7 @@ class RobotBus {
   const tao_e2e_rx_t& e2e() const { return rx_; }
 
  private:
-  void send(int rc, const struct canfd_frame& f);  // into the period's batch
+  void send(int rc, const struct canfd_frame& f);
   void take(const struct canfd_frame& f, uint32_t k);
 
   tao_can_bus_t bus_{};
@@ -66,9 +65,6 @@ class RobotBus {
   bool estop_ = false;
   uint32_t last_faults_ = 0;
   RobotBusCounters n_;
-  static constexpr unsigned kMaxPeriodFrames = 6;  // FAULT, SYNC, GRIPPER_STATE, JOINT_STATE, WRENCH, HEARTBEAT
-  struct canfd_frame batch_[kMaxPeriodFrames] = {};
-  unsigned nbatch_ = 0;
 };
 
 int64_t monotonic_ns();
