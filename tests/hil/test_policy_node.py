@@ -122,9 +122,12 @@ def test_the_chunks_are_the_network_on_the_logged_observations_and_torch_agrees_
 
 def test_a_node_killed_mid_run_makes_the_firmware_hold_and_a_restarted_node_resumes(tmp_path, binaries, weights):
     # Dies at the first request at or after 1.2 s; the firmware's watchdog gives up waiting after 0.5 s wall and
-    # runs on, the chunk goes stale -> HOLD; the runner starts a fresh node 1 s after the death.
+    # runs on, the chunk goes stale -> HOLD; the runner starts a fresh node 1 s after the death. From the watchdog
+    # on, nothing waits for the node: the emulator runs at its own lockstep speed (~7x real time here) and the
+    # restarted node must load and catch up before the episode ends. 60 s simulated leaves it ~8 s of wall time
+    # (it needs ~1-2 s); 20 s left ~2.7 s and lost that race on a loaded machine (CI, stop 27).
     rc, text, summary = episode(tmp_path, weights, "--policy-die-at", "1.2", "--restart-policy-after", "1.0",
-                                "--chunk-wait-ms", "500", "--duration", "20", "--timeout", "280")
+                                "--chunk-wait-ms", "500", "--duration", "60", "--timeout", "280")
     assert rc == 0, text
     log = hil_log.read(os.path.join(str(tmp_path), "firmware.lcmlog"))
     chunks = log.chunks  # rec_chunk_t: .cycle consumed by the core, .chunk.obs_cycle the observation
