@@ -4,6 +4,8 @@
 // (hold, free motion, chunk arrival, contact entry, contact, contact exit with the recovery's plan, recovery), each
 // cycle stepped kRepeat times from a copy of the same state and timed by the fastest try, so what is left is
 // the cycle's own work, not what the machine did to it (preemption, cache refills after it, interrupts).
+// The closed-loop runs also time an anchor after every cycle (ReportTail): identical work each time, so its
+// tail is the machine's, in the same run.
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -44,6 +46,47 @@ void Report(const char *what, std::vector<double> &ns, long allocs, int contact,
               100 * contact / static_cast<int>(ns.size()));
 }
 
+// A chunk whose targets move (0.03 rad sine per joint about home), so that its offer does a chunk's real work:
+// the fit of every joint and a transition from the reference in execution.
+tao_core_chunk_t MovingChunk(int64_t seq, int64_t t_obs_us, const double wrench_d[6], double p_c) {
+  tao_core_chunk_t chunk = HoldChunk(seq, t_obs_us, kHome, wrench_d, p_c);
+  for (int f = 0; f < chunk.num_frames; ++f) {
+    const double t = static_cast<double>(t_obs_us + static_cast<int64_t>(f) * chunk.frame_period_us) * 1e-6;
+    for (int j = 0; j < kNJ; ++j) chunk.q_target[f][j] = kHome[j] + 0.03 * std::sin(t + j);
+  }
+  return chunk;
+}
+
+double Pct(std::vector<double> v, double q) {  // [us] of ns samples
+  if (v.empty()) return 0.0;
+  std::sort(v.begin(), v.end());
+  return v[static_cast<size_t>(q * static_cast<double>(v.size() - 1))] / 1000.0;
+}
+
+// What the tail is made of, from the same run's thread CPU times: the cycles that took a chunk (a 5 Hz chunk is
+// 0.5 % of the cycles, so they alone could make the p99.9) against the others; and the machine's own share, from
+// an anchor stepped right after every cycle: one saved contact cycle stepped again from a copy of the same state
+// with the same input, so it does identical work each time and its spread is what the machine adds.
+void ReportTail(const std::vector<double> &cpu_ns, const std::vector<char> &chunk_cycle,
+                const std::vector<double> &anchor_ns, int arms) {
+  std::vector<double> with, without;
+  for (size_t i = 0; i < cpu_ns.size(); ++i) (chunk_cycle[i] ? with : without).push_back(cpu_ns[i]);
+  std::printf("  tail by cycle (thread CPU): %zu chunk cycles p50=%.2f p99=%.2f max=%.2f us; the other %zu: "
+              "p50=%.2f p99.9=%.2f us\n",
+              with.size(), Pct(with, 0.5), Pct(with, 0.99), Pct(with, 1.0), without.size(), Pct(without, 0.5),
+              Pct(without, 0.999));
+  const double a50 = Pct(anchor_ns, 0.5), a999 = Pct(anchor_ns, 0.999), c999 = Pct(cpu_ns, 0.999) / arms;
+  // Interruptions add time (a vCPU descheduled, an interrupt, the cache refilled after it): what the machine adds
+  // to identical work at p99.9 is the anchor's p99.9 - p50.
+  const double added = a999 - a50;
+  std::printf("  anchor: the same contact cycle again after each (identical work; thread CPU): p50=%.2f us  p99=%.2f us"
+              "  p99.9=%.2f us  max=%.2f us: the machine adds %.2f us at p99.9\n",
+              a50, Pct(anchor_ns, 0.99), a999, Pct(anchor_ns, 1.0), added);
+  std::printf("  per arm p99.9 %.2f us: target <= 20 us %s; less what the machine adds to identical work "
+              "(%.2f us / %d arm%s): %.2f us\n",
+              c999, c999 <= 20.0 ? "MET" : "NOT met", added, arms, arms > 1 ? "s" : "", c999 - added / arms);
+}
+
 void Run(int arms) {
   const tao_config_t cfg = DefaultConfig();
   tao_core_t core[2];
@@ -61,8 +104,15 @@ void Run(int arms) {
   }
   const double wd[6] = {0, 0, 8.0, 0, 0, 0};
   std::vector<double> ns, cpu_ns;  // wall clock; and this thread's CPU time (what preemption does not inflate)
+  std::vector<double> anchor_ns;   // thread CPU time of the anchor (ReportTail)
+  std::vector<char> chunk_cycle;
   ns.reserve(kCycles);
   cpu_ns.reserve(kCycles);
+  anchor_ns.reserve(kCycles);
+  chunk_cycle.reserve(kCycles);
+  static tao_core_t anchor_saved, anchor;  // static: 10 kB plain values
+  tao_core_input_t anchor_in;
+  tao_core_output_t anchor_out;
   tao_core_chunk_t chunk;
   int contact = 0;
   const int warmup = 1000;
@@ -72,7 +122,7 @@ void Run(int arms) {
     const bool send = k % 200 == 0;  // a 5 Hz chunk, consumed inside the timed step like on the robot
     tao_core_input_t in[2];
     for (int a = 0; a < arms; ++a) {
-      if (send && a == 0) chunk = HoldChunk(k / 200 + 1, worlds[0].t_us, kHome, wd, 1.0);
+      if (send && a == 0) chunk = MovingChunk(k / 200 + 1, worlds[0].t_us, wd, 1.0);
       worlds[static_cast<size_t>(a)].Input(&in[a], send ? &chunk : nullptr, TAO_CMD_ENABLE);
     }
     tao_core_output_t out[2];
@@ -82,10 +132,19 @@ void Run(int arms) {
     const double t1 = NowNs();
     const double c1 = NowNs(CLOCK_THREAD_CPUTIME_ID);
     for (int a = 0; a < arms; ++a) worlds[static_cast<size_t>(a)].Apply(out[a]);
+    if (k == warmup - 1) {  // the anchor's cycle: arm 0's next contact cycle, without a chunk
+      std::memcpy(&anchor_saved, &core[0], sizeof(anchor_saved));
+      worlds[0].Input(&anchor_in, nullptr, TAO_CMD_ENABLE);
+    }
     if (k >= warmup) {
       ns.push_back(t1 - t0);
       cpu_ns.push_back(c1 - c0);
+      chunk_cycle.push_back(send);
       contact += out[0].gate;
+      std::memcpy(&anchor, &anchor_saved, sizeof(anchor));
+      const double a0 = NowNs(CLOCK_THREAD_CPUTIME_ID);
+      tao_core_step(&anchor, &anchor_in, &anchor_out);
+      anchor_ns.push_back(NowNs(CLOCK_THREAD_CPUTIME_ID) - a0);
     }
   }
   allocs = tao_alloc_count_stop();
@@ -94,6 +153,7 @@ void Run(int arms) {
   Report(what, ns, allocs, contact, arms);
   std::snprintf(what, sizeof(what), "  same, thread CPU time");
   Report(what, cpu_ns, allocs, contact, arms);
+  ReportTail(cpu_ns, chunk_cycle, anchor_ns, arms);
 }
 
 // ---------- the work of each cycle alone, by kind ----------
@@ -138,11 +198,7 @@ void WorkByKind() {
     const int ph = k % 3000;
     const uint32_t cmds = ph < 400 ? 0u : static_cast<uint32_t>(TAO_CMD_ENABLE);
     const bool send = k % 200 == 0;
-    tao_core_chunk_t chunk = HoldChunk(k / 200 + 1, world.t_us, kHome, wd, ph >= 1500 && ph < 2500 ? 1.0 : 0.0);
-    for (int f = 0; f < chunk.num_frames; ++f) {
-      const double t = static_cast<double>(world.t_us + static_cast<int64_t>(f) * chunk.frame_period_us) * 1e-6;
-      for (int j = 0; j < kNJ; ++j) chunk.q_target[f][j] = kHome[j] + 0.03 * std::sin(t + j);
-    }
+    tao_core_chunk_t chunk = MovingChunk(k / 200 + 1, world.t_us, wd, ph >= 1500 && ph < 2500 ? 1.0 : 0.0);
     tao_core_input_t in;
     world.Input(&in, send ? &chunk : nullptr, cmds);
     tao_core_output_t out;
@@ -207,6 +263,8 @@ void WorkByKind() {
   std::printf("  stages alone, max: refproc offer (fit + transition) %.2f us, contact kinematics (J, FK, DLS) %.2f us, "
               "gate position branch incl. the C2 plan %.2f us\n",
               offer_max / 1000.0, kin_max / 1000.0, plan_max / 1000.0);
+  std::printf("  the worst cycle's own work %.2f us: <= 20 us per arm %s\n", ns.back() / 1000.0,
+              ns.back() <= 20000.0 ? "MET" : "NOT met");
 }
 
 }  // namespace
