@@ -1,5 +1,6 @@
-# can_proto: the G1 arm's CAN FD protocol. The DBC is the single source of truth: the C codec (cantools) and
-# the message table (gen_table.py) are generated from it at build time into the build tree, never committed.
+# can_proto: the G1 arm's CAN FD protocol. The DBC is the single source of truth: the C codec (cantools), the
+# message table (gen_table.py) and the word-wise pack/unpack (gen_words.py) are generated from it at build time
+# into the build tree, never committed.
 set(TAO_CAN_DBC ${CMAKE_CURRENT_SOURCE_DIR}/g1_arm.dbc)
 set(TAO_CAN_GEN ${CMAKE_CURRENT_BINARY_DIR}/gen)
 
@@ -18,6 +19,12 @@ add_custom_command(
   COMMENT "gen_table.py: message table from g1_arm.dbc"
   VERBATIM)
 add_custom_command(
+  OUTPUT ${TAO_CAN_GEN}/tao_can_words.h ${TAO_CAN_GEN}/tao_can_words_oracle.h
+  COMMAND ${TAO_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/gen_words.py ${TAO_CAN_DBC} ${TAO_CAN_GEN}
+  DEPENDS ${TAO_CAN_DBC} ${CMAKE_CURRENT_SOURCE_DIR}/gen_words.py
+  COMMENT "gen_words.py: word-wise pack/unpack from g1_arm.dbc"
+  VERBATIM)
+add_custom_command(
   OUTPUT ${TAO_CAN_GEN}/tao_can_crc_table.h
   COMMAND ${TAO_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/gen_crc_table.py ${TAO_CAN_GEN}
   DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/gen_crc_table.py
@@ -28,7 +35,8 @@ add_custom_command(
 # g1_arm.c is listed (so it is generated first) but compiled inside src/msg.c, where its per-signal functions
 # inline into the message layer.
 set_source_files_properties(${TAO_CAN_GEN}/g1_arm.c PROPERTIES HEADER_FILE_ONLY ON)
-add_library(tao_can_codec OBJECT ${TAO_CAN_GEN}/g1_arm.c ${TAO_CAN_GEN}/tao_can_table.c ${TAO_CAN_GEN}/tao_can_crc_table.h)
+add_library(tao_can_codec OBJECT ${TAO_CAN_GEN}/g1_arm.c ${TAO_CAN_GEN}/tao_can_table.c ${TAO_CAN_GEN}/tao_can_crc_table.h
+  ${TAO_CAN_GEN}/tao_can_words.h ${TAO_CAN_GEN}/tao_can_words_oracle.h)
 target_include_directories(tao_can_codec PUBLIC ${TAO_CAN_GEN})
 tao_warnings(tao_can_codec)
 

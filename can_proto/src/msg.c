@@ -11,6 +11,10 @@
  * per-signal range and scale functions inline into the message layer: as 63 separate calls per JOINT_STATE
  * they cost more than the work they do. Generated with --use-round; clean under the firmware warnings. */
 #include "g1_arm.c"
+/* Its pack/unpack a 64-bit word at a time instead of a byte at a time (same bytes, same structs; generated from
+ * the DBC by gen_words.py, held to the cantools functions by test_msg.cpp): a JOINT_STATE's 21 signals are 6 word
+ * stores instead of 63 byte ORs into memory. */
+#include "tao_can_words.h"
 
 #define TAO_JOINTS(X) X(1, 0) X(2, 1) X(3, 2) X(4, 3) X(5, 4) X(6, 5) X(7, 6)
 #define TAO_AXES(X) X(x, X, 0) X(y, Y, 1) X(z, Z, 2)
@@ -103,7 +107,7 @@ int tao_can_encode_sync(tao_e2e_tx_t *tx, const tao_can_sync_t *m, struct canfd_
   raw.sync_cycle = m->cycle;
   raw.sync_mode = m->mode;
   memset(f, 0, sizeof(*f));
-  return finish(tx, G1_ARM_SYNC_FRAME_ID, g1_arm_sync_pack(f->data, &raw, sizeof(f->data)), 0, f);
+  return finish(tx, G1_ARM_SYNC_FRAME_ID, tao_can_words_pack_sync(f->data, &raw, sizeof(f->data)), 0, f);
 }
 
 int tao_can_encode_joint_cmd(tao_e2e_tx_t *tx, const tao_can_joint_cmd_t *m, struct canfd_frame *f) {
@@ -118,7 +122,7 @@ int tao_can_encode_joint_cmd(tao_e2e_tx_t *tx, const tao_can_joint_cmd_t *m, str
 #undef X
   if (e.bad) return TAO_CAN_MSG_EINVAL;
   memset(f, 0, sizeof(*f));
-  return finish(tx, G1_ARM_JOINT_CMD_FRAME_ID, g1_arm_joint_cmd_pack(f->data, &raw, sizeof(f->data)),
+  return finish(tx, G1_ARM_JOINT_CMD_FRAME_ID, tao_can_words_pack_joint_cmd(f->data, &raw, sizeof(f->data)),
                 e.clamped, f);
 }
 
@@ -140,7 +144,7 @@ int tao_can_encode_joint_state(tao_e2e_tx_t *tx, const tao_can_joint_state_t *m,
 #undef X
   if (e.bad) return TAO_CAN_MSG_EINVAL;
   memset(f, 0, sizeof(*f));
-  return finish(tx, G1_ARM_JOINT_STATE_FRAME_ID, g1_arm_joint_state_pack(f->data, &raw, sizeof(f->data)),
+  return finish(tx, G1_ARM_JOINT_STATE_FRAME_ID, tao_can_words_pack_joint_state(f->data, &raw, sizeof(f->data)),
                 e.clamped, f);
 }
 
@@ -158,7 +162,7 @@ int tao_can_encode_wrench(tao_e2e_tx_t *tx, const tao_can_wrench_t *m, struct ca
 #undef X
   if (e.bad) return TAO_CAN_MSG_EINVAL;
   memset(f, 0, sizeof(*f));
-  return finish(tx, G1_ARM_WRENCH_FRAME_ID, g1_arm_wrench_pack(f->data, &raw, sizeof(f->data)), e.clamped, f);
+  return finish(tx, G1_ARM_WRENCH_FRAME_ID, tao_can_words_pack_wrench(f->data, &raw, sizeof(f->data)), e.clamped, f);
 }
 
 int tao_can_encode_gripper_cmd(tao_e2e_tx_t *tx, const tao_can_gripper_cmd_t *m, struct canfd_frame *f) {
@@ -171,7 +175,7 @@ int tao_can_encode_gripper_cmd(tao_e2e_tx_t *tx, const tao_can_gripper_cmd_t *m,
   PUT(uint16_t, gripper_cmd, GRIPPER_CMD, grip_opening_cmd, GRIP_OPENING_CMD, m->opening_m)
   if (e.bad) return TAO_CAN_MSG_EINVAL;
   memset(f, 0, sizeof(*f));
-  return finish(tx, G1_ARM_GRIPPER_CMD_FRAME_ID, g1_arm_gripper_cmd_pack(f->data, &raw, sizeof(f->data)),
+  return finish(tx, G1_ARM_GRIPPER_CMD_FRAME_ID, tao_can_words_pack_gripper_cmd(f->data, &raw, sizeof(f->data)),
                 e.clamped, f);
 }
 
@@ -186,7 +190,7 @@ int tao_can_encode_gripper_state(tao_e2e_tx_t *tx, const tao_can_gripper_state_t
   PUT(int16_t, gripper_state, GRIPPER_STATE, grip_force, GRIP_FORCE, m->force_N)
   if (e.bad) return TAO_CAN_MSG_EINVAL;
   memset(f, 0, sizeof(*f));
-  return finish(tx, G1_ARM_GRIPPER_STATE_FRAME_ID, g1_arm_gripper_state_pack(f->data, &raw, sizeof(f->data)),
+  return finish(tx, G1_ARM_GRIPPER_STATE_FRAME_ID, tao_can_words_pack_gripper_state(f->data, &raw, sizeof(f->data)),
                 e.clamped, f);
 }
 
@@ -197,14 +201,14 @@ int tao_can_encode_gripper_state(tao_e2e_tx_t *tx, const tao_can_gripper_state_t
     g1_arm_##lc##_fw_init(&raw);                                                                   \
     FILL;                                                                                          \
     memset(f, 0, sizeof(*f));                                                                      \
-    return finish(tx, G1_ARM_##UC##_FW_FRAME_ID, g1_arm_##lc##_fw_pack(f->data, &raw, sizeof(f->data)), 0, f); \
+    return finish(tx, G1_ARM_##UC##_FW_FRAME_ID, tao_can_words_pack_##lc##_fw(f->data, &raw, sizeof(f->data)), 0, f); \
   }                                                                                                \
   if (from == TAO_CAN_NODE_ROBOT) {                                                                \
     struct g1_arm_##lc##_robot_t raw;                                                              \
     g1_arm_##lc##_robot_init(&raw);                                                                \
     FILL;                                                                                          \
     memset(f, 0, sizeof(*f));                                                                      \
-    return finish(tx, G1_ARM_##UC##_ROBOT_FRAME_ID, g1_arm_##lc##_robot_pack(f->data, &raw, sizeof(f->data)), 0, f); \
+    return finish(tx, G1_ARM_##UC##_ROBOT_FRAME_ID, tao_can_words_pack_##lc##_robot(f->data, &raw, sizeof(f->data)), 0, f); \
   }                                                                                                \
   return TAO_CAN_MSG_EINVAL;
 
@@ -241,7 +245,7 @@ _Static_assert(sizeof(tao_can_joint_state_t) == 8 + 3 * TAO_CAN_NJ * sizeof(doub
 
 static int decode_sync(const struct canfd_frame *f, tao_can_msg_t *m) {
   struct g1_arm_sync_t r;
-  if (g1_arm_sync_unpack(&r, f->data, f->len) != 0) return 0;
+  if (tao_can_words_unpack_sync(&r, f->data, f->len) != 0) return 0;
   tao_can_sync_t *o = CLEARED(m, sync);
   o->cycle = r.sync_cycle;
   o->mode = r.sync_mode;
@@ -250,7 +254,7 @@ static int decode_sync(const struct canfd_frame *f, tao_can_msg_t *m) {
 
 static int decode_joint_cmd(const struct canfd_frame *f, tao_can_msg_t *m) {
   struct g1_arm_joint_cmd_t r;
-  if (g1_arm_joint_cmd_unpack(&r, f->data, f->len) != 0) return 0;
+  if (tao_can_words_unpack_joint_cmd(&r, f->data, f->len) != 0) return 0;
   int ok = g1_arm_joint_cmd_cmd_mode_is_in_range(r.cmd_mode) && r.cmd_mode <= TAO_CAN_MODE_SAFE_STOP;
 #define X(J, I) ok &= g1_arm_joint_cmd_q_cmd_j##J##_is_in_range(r.q_cmd_j##J);
   TAO_JOINTS(X)
@@ -267,7 +271,7 @@ static int decode_joint_cmd(const struct canfd_frame *f, tao_can_msg_t *m) {
 
 static int decode_joint_state(const struct canfd_frame *f, tao_can_msg_t *m) {
   struct g1_arm_joint_state_t r;
-  if (g1_arm_joint_state_unpack(&r, f->data, f->len) != 0) return 0;
+  if (tao_can_words_unpack_joint_state(&r, f->data, f->len) != 0) return 0;
   int ok = 1;
 #define X(J, I)                                                    \
   ok &= g1_arm_joint_state_q_j##J##_is_in_range(r.q_j##J);         \
@@ -290,7 +294,7 @@ static int decode_joint_state(const struct canfd_frame *f, tao_can_msg_t *m) {
 
 static int decode_wrench(const struct canfd_frame *f, tao_can_msg_t *m) {
   struct g1_arm_wrench_t r;
-  if (g1_arm_wrench_unpack(&r, f->data, f->len) != 0) return 0;
+  if (tao_can_words_unpack_wrench(&r, f->data, f->len) != 0) return 0;
   int ok = 1;
 #define X(a, A, I)                                 \
   ok &= g1_arm_wrench_f##a##_is_in_range(r.f##a);  \
@@ -311,7 +315,7 @@ static int decode_wrench(const struct canfd_frame *f, tao_can_msg_t *m) {
 
 static int decode_gripper_cmd(const struct canfd_frame *f, tao_can_msg_t *m) {
   struct g1_arm_gripper_cmd_t r;
-  if (g1_arm_gripper_cmd_unpack(&r, f->data, f->len) != 0) return 0;
+  if (tao_can_words_unpack_gripper_cmd(&r, f->data, f->len) != 0) return 0;
   if (!(r.grip_cmd_mode <= TAO_CAN_GRIP_HOLD && g1_arm_gripper_cmd_grip_opening_cmd_is_in_range(r.grip_opening_cmd)))
     return 0;
   tao_can_gripper_cmd_t *o = CLEARED(m, gripper_cmd);
@@ -323,7 +327,7 @@ static int decode_gripper_cmd(const struct canfd_frame *f, tao_can_msg_t *m) {
 
 static int decode_gripper_state(const struct canfd_frame *f, tao_can_msg_t *m) {
   struct g1_arm_gripper_state_t r;
-  if (g1_arm_gripper_state_unpack(&r, f->data, f->len) != 0) return 0;
+  if (tao_can_words_unpack_gripper_state(&r, f->data, f->len) != 0) return 0;
   if (!(g1_arm_gripper_state_grip_opening_is_in_range(r.grip_opening) &&
         g1_arm_gripper_state_grip_force_is_in_range(r.grip_force)))
     return 0;
@@ -339,7 +343,7 @@ static int decode_gripper_state(const struct canfd_frame *f, tao_can_msg_t *m) {
 #define DECODE_PER_NODE(lc, node_lc, member, OK, FILL)                                                  \
   static int decode_##lc##_##node_lc(const struct canfd_frame *f, tao_can_msg_t *m) {                  \
     struct g1_arm_##lc##_##node_lc##_t r;                                                               \
-    if (g1_arm_##lc##_##node_lc##_unpack(&r, f->data, f->len) != 0 || !(OK)) return 0;                 \
+    if (tao_can_words_unpack_##lc##_##node_lc(&r, f->data, f->len) != 0 || !(OK)) return 0;          \
     tao_can_##lc##_t *o = CLEARED(m, member);                                                        \
     FILL;                                                                                               \
     return 1;                                                                                           \

@@ -10,6 +10,7 @@
 
 extern "C" {
 #include "tao/can_msg.h"
+#include "tao_can_words_oracle.h"
 }
 
 namespace {
@@ -352,6 +353,43 @@ TEST(CanMsg, RawValuesBeyondTheDbcRangeAreRejectedOnDecode) {
   EXPECT_EQ(m.index, -7) << "output must stay untouched";
   EXPECT_EQ(b.rx.per_msg[TAO_CAN_IDX_JOINT_STATE].count[TAO_E2E_OUT_OF_RANGE], 1u);
   EXPECT_EQ(b.rx.per_msg[TAO_CAN_IDX_JOINT_STATE].count[TAO_E2E_OK], 0u);
+}
+
+// The word-wise pack/unpack (gen_words.py) the encoders and decoders use, against the cantools functions, for every
+// message of the DBC: random structs (every bit of every member random, so values wider than their signal test
+// the masking) give the same bytes, bytes beyond the frame's length untouched; random bytes give the same struct;
+// a buffer shorter than the frame is refused by both.
+TEST(CanMsg, TheWordCodecGivesTheCantoolsBytesAndStructsForEveryMessage) {
+  ASSERT_EQ(sizeof(tao_can_words_oracle) / sizeof(tao_can_words_oracle[0]), static_cast<size_t>(TAO_CAN_NMSG));
+  std::mt19937_64 rng(20261217);
+  auto fill = [&](unsigned char *p, size_t n) {
+    for (size_t i = 0; i < n; ++i) p[i] = static_cast<unsigned char>(rng());
+  };
+  for (const tao_can_words_oracle_t &m : tao_can_words_oracle) {
+    ASSERT_LE(m.struct_size, 256u);
+    for (int n = 0; n < 5000; ++n) {
+      alignas(16) unsigned char raw[256];
+      fill(raw, m.struct_size);
+      uint8_t a[64], b[64];
+      std::memset(a, 0xA5, sizeof(a));
+      std::memset(b, 0xA5, sizeof(b));
+      ASSERT_EQ(m.pack_words(a, raw, sizeof(a)), m.pack_cantools(b, raw, sizeof(b))) << m.name;
+      ASSERT_EQ(std::memcmp(a, b, sizeof(a)), 0) << m.name << " pack, try " << n;
+
+      uint8_t frame[64];
+      fill(frame, sizeof(frame));
+      alignas(16) unsigned char sa[256], sb[256];
+      std::memset(sa, 0, sizeof(sa));
+      std::memset(sb, 0, sizeof(sb));
+      ASSERT_EQ(m.unpack_words(sa, frame, m.length), m.unpack_cantools(sb, frame, m.length)) << m.name;
+      ASSERT_EQ(std::memcmp(sa, sb, m.struct_size), 0) << m.name << " unpack, try " << n;
+    }
+    alignas(16) unsigned char raw[256] = {0};
+    uint8_t buf[64] = {0};
+    EXPECT_EQ(m.pack_words(buf, raw, m.length - 1), -EINVAL) << m.name;
+    EXPECT_EQ(m.unpack_words(raw, buf, m.length - 1), -EINVAL) << m.name;
+    EXPECT_EQ(m.pack_cantools(buf, raw, m.length - 1), -EINVAL) << m.name;
+  }
 }
 
 }  // namespace
