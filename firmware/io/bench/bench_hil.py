@@ -129,6 +129,13 @@ def realtime_episode(anchor):
             print(f"  publish -> core       [us]:  {quantiles(lat)}")
             print(f"target: publish -> LCM thread p99 <= 200 us: {met(pct(rx, 99) <= 200)}; "
                   f"publish -> core p99 <= 1.2 ms: {met(pct(lat, 99) <= 1200)}")
+            if anchor:
+                # LCM's C udpm provider reads the socket on its own thread and wakes the handler through a pipe:
+                # one way is two wake-ups, the anchor's round trip four. Half the round trip is LCM's one-way
+                # floor on this machine, what the chunk's path (one way, plus the Python publish) compares with.
+                floor = anchor[1] / 2
+                print(f"  LCM's own one-way floor here (the anchor's round trip / 2): p99 {floor:.0f} us; "
+                      f"publish -> LCM thread p99 = {pct(rx, 99) / floor:.2f}x that")
         else:
             print("no chunks consumed (episode rc %d)" % rc)
         tel = log.telemetry.get("RIGHT")
