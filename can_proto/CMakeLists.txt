@@ -12,18 +12,19 @@ add_custom_command(
   DEPENDS ${TAO_CAN_DBC}
   COMMENT "cantools: C codec from g1_arm.dbc"
   VERBATIM)
-add_custom_command(
-  OUTPUT ${TAO_CAN_GEN}/tao_can_table.c ${TAO_CAN_GEN}/tao_can_table.h
-  COMMAND ${TAO_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/gen_table.py ${TAO_CAN_DBC} ${TAO_CAN_GEN}
-  DEPENDS ${TAO_CAN_DBC} ${CMAKE_CURRENT_SOURCE_DIR}/gen_table.py
-  COMMENT "gen_table.py: message table from g1_arm.dbc"
-  VERBATIM)
-add_custom_command(
-  OUTPUT ${TAO_CAN_GEN}/tao_can_words.h ${TAO_CAN_GEN}/tao_can_words_oracle.h
-  COMMAND ${TAO_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/gen_words.py ${TAO_CAN_DBC} ${TAO_CAN_GEN}
-  DEPENDS ${TAO_CAN_DBC} ${CMAKE_CURRENT_SOURCE_DIR}/gen_words.py
-  COMMENT "gen_words.py: word-wise pack/unpack from g1_arm.dbc"
-  VERBATIM)
+# Our generators from the DBC: <script> <dbc> <out dir> writes OUTPUTS (gen_words.py imports gen_table.py).
+function(tao_can_generate script what)
+  set(outputs ${ARGN})
+  list(TRANSFORM outputs PREPEND ${TAO_CAN_GEN}/)
+  add_custom_command(
+    OUTPUT ${outputs}
+    COMMAND ${TAO_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/${script} ${TAO_CAN_DBC} ${TAO_CAN_GEN}
+    DEPENDS ${TAO_CAN_DBC} ${CMAKE_CURRENT_SOURCE_DIR}/${script} ${CMAKE_CURRENT_SOURCE_DIR}/gen_table.py
+    COMMENT "${script}: ${what} from g1_arm.dbc"
+    VERBATIM)
+endfunction()
+tao_can_generate(gen_table.py "message table" tao_can_table.c tao_can_table.h)
+tao_can_generate(gen_words.py "word-wise pack/unpack" tao_can_words.h tao_can_words_oracle.h)
 add_custom_command(
   OUTPUT ${TAO_CAN_GEN}/tao_can_crc_table.h
   COMMAND ${TAO_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/gen_crc_table.py ${TAO_CAN_GEN}

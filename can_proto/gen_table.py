@@ -73,12 +73,16 @@ def main() -> int:
     for i, m in enumerate(msgs):
         c.append("    case 0x%03Xu: return %d;" % (m.frame_id, i))
     c += ["    default: return -1;", "  }", "}", ""]
-    os.makedirs(out_dir, exist_ok=True)
-    with open(os.path.join(out_dir, "tao_can_table.h"), "w") as f:
-        f.write("\n".join(h))
-    with open(os.path.join(out_dir, "tao_can_table.c"), "w") as f:
-        f.write("\n".join(c))
+    write_outputs(out_dir, {"tao_can_table.h": h, "tao_can_table.c": c})
     return 0
+
+
+def write_outputs(out_dir: str, files: dict) -> None:
+    """Each generated file of {name: its lines} into out_dir (the generators' common last step)."""
+    os.makedirs(out_dir, exist_ok=True)
+    for name, lines in files.items():
+        with open(os.path.join(out_dir, name), "w") as f:
+            f.write("\n".join(lines))
 
 
 if __name__ == "__main__":

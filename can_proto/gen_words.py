@@ -19,6 +19,8 @@ import sys
 import cantools
 from cantools.database.can.c_source import CodeGenMessage, camel_to_snake_case
 
+from gen_table import write_outputs
+
 
 def words_of(s) -> range:
     """The 64-bit words signal s occupies."""
@@ -166,11 +168,7 @@ def main() -> int:
                  " tao_can_words_oracle_uw_%s, tao_can_words_oracle_uc_%s}," % (cg.message.name, cg.message.frame_id,
                                                                                cg.message.length, db, n, n, n, n, n))
     o += ["};", "#endif", ""]
-    os.makedirs(out_dir, exist_ok=True)
-    with open(os.path.join(out_dir, "tao_can_words.h"), "w") as f:
-        f.write("\n".join(h))
-    with open(os.path.join(out_dir, "tao_can_words_oracle.h"), "w") as f:
-        f.write("\n".join(o))
+    write_outputs(out_dir, {"tao_can_words.h": h, "tao_can_words_oracle.h": o})
     return 0
 
 
