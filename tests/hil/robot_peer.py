@@ -210,9 +210,11 @@ def drive_realtime(tmp_path, bus_spec: str, periods: int, sync_gap: tuple[int, i
     periods from period 100 (sine_chunk's `amp`, `freq_hz`, `frames`). The peer is the robot: at the start of period k it applies the newest
     JOINT_CMD that answered period k-1 (CMD_CYCLE), else it keeps the setpoint it applied (a command that came
     late or for another period is dropped). Returns (CLOCK_MONOTONIC [us] of the last SYNC sent before the gap,
-    firmware log path, firmware output, the setpoint applied in each period [periods x 7], and every POSITION
+    firmware log path, firmware output, the setpoint applied in each period [periods x 7], every POSITION
     command the firmware sent, late or not, keyed by the period it answered (CMD_CYCLE unwrapped to the newest
-    period before it arrived): what the firmware decided, free of this peer's own lateness)."""
+    period before it arrived): what the firmware decided, free of this peer's own lateness; and the peer's clock:
+    {"t0_us": CLOCK_MONOTONIC [us] of period 0's deadline (period k's is k ms later; the firmware's telemetry t
+    is on the same clock), "late_ms": how late the peer started each period against its deadline [ms]})."""
     log = os.path.join(str(tmp_path), "firmware.lcmlog")
     fw = subprocess.Popen([FIRMWARE, "--config", CONFIG, "--can", bus_spec, "--realtime", "--rt-priority", "0",
                            "--quiet", "--telemetry-decimation", "1", "--log", log],
@@ -222,6 +224,7 @@ def drive_realtime(tmp_path, bus_spec: str, periods: int, sync_gap: tuple[int, i
     last_sync_us = None
     applied = [list(HOME)]
     sent: dict[int, list[float]] = {}
+    late_ms = np.zeros(periods)
     # A real-time peer must not stall: a full collection of the cyclic GC walks every object of this process, and
     # after the suite's training and dataset tests that takes several ms. One that fell into a 7-period silence
     # stretched it past the firmware's 10-cycle SYNC watchdog (the same silence failed every full-suite run).
@@ -234,6 +237,7 @@ def drive_realtime(tmp_path, bus_spec: str, periods: int, sync_gap: tuple[int, i
             wait = (t0 + k * 1_000_000 - time.monotonic_ns()) / 1e9
             if wait > 0:
                 time.sleep(wait)
+            late_ms[k] = (time.monotonic_ns() - (t0 + k * 1_000_000)) / 1e6
             answer = None  # what the firmware sent during period k-1 that answers it
             while (msg := peer.bus.recv(0.0)) is not None:
                 _, name, sig = peer.rx.decode(msg.arbitration_id, bytes(msg.data), msg.is_fd)
@@ -266,4 +270,4 @@ def drive_realtime(tmp_path, bus_spec: str, periods: int, sync_gap: tuple[int, i
         peer.close()
         fw.terminate()
         out, _ = fw.communicate(timeout=30)
-    return last_sync_us, log, out, np.array(applied), sent
+    return last_sync_us, log, out, np.array(applied), sent, {"t0_us": t0 // 1000, "late_ms": late_ms}

@@ -224,7 +224,7 @@ def test_in_real_time_a_lost_sync_faults_the_firmware_within_its_watchdog(tmp_pa
     (IO_SYNC_TIMEOUT_CYCLES), i.e. about 11 ms after the last one (measured 11.6-12.1 ms; 36.7 ms once at load 26:
     a Python peer and a SCHED_OTHER firmware on this shared 2-core machine). Asserted: inside the gap (< 90 ms),
     not before 10 cycles. Before, nothing noticed it for the whole 100 ms."""
-    last_sync_us, log, text, _, _ = drive_realtime(tmp_path, bus(6), 1200, (800, 900))
+    last_sync_us, log, text, _, _, _ = drive_realtime(tmp_path, bus(6), 1200, (800, 900))
     tel = telemetry(log)
     t_us = np.round(tel.t * 1e6).astype(np.int64)
     hit = np.flatnonzero((tel.faults & FAULT_ROBOT_LINK) != 0)
@@ -297,6 +297,30 @@ def test_over_real_vcan_a_robot_estop_faults_the_firmware_and_the_command_follow
 
 
 SILENCES = tuple((a, a + 7) for a in (900, 1250, 1600, 1950, 2300))   # 7 periods of bus silence each
+# A run is an experiment only if both ends kept their 1 kHz clocks where it matters: a stall of either (the Python
+# peer, the SCHED_OTHER firmware, or the VM under both) as long as the 3 periods between a 7-period silence and
+# the 10-cycle SYNC watchdog, next to a silence, turns it into a real robot-link loss; one of ~10 periods
+# anywhere is one by itself (and 20 is FEEDBACK_LOST). The firmware is right to fault then. Stalls of 3-5 ms
+# somewhere in a 2.6 s run are common here (measured: most runs, idle machine); ones of 12-32 ms happen too.
+STALL_NEAR_MS = 2.5   # within SILENCE_EDGE periods of a silence
+STALL_ANY_MS = 8.0    # anywhere
+SILENCE_EDGE = 2
+ATTEMPTS = 4
+
+
+def stall(timing, tel, silences):
+    """What spoils a silence run: '' when neither end stalled too long, else what stalled where."""
+    late, t0_us = timing["late_ms"], timing["t0_us"]
+    fw_late = tel.wake_late_ns / 1e6
+    fw_period = np.floor((tel.t * 1e6 - t0_us) / 1000.0)  # the peer's period in which each firmware cycle woke
+    if late.max() >= STALL_ANY_MS or fw_late.max() >= STALL_ANY_MS:
+        return f"a stall of {max(late.max(), fw_late.max()):.1f} ms (peer {late.max():.1f}, firmware {fw_late.max():.1f})"
+    for a, b in silences:
+        lo, hi = a - SILENCE_EDGE, b + SILENCE_EDGE
+        p, f = late[lo:hi].max(), fw_late[(fw_period >= lo) & (fw_period < hi)].max(initial=0.0)
+        if max(p, f) >= STALL_NEAR_MS:
+            return f"a stall of {max(p, f):.1f} ms next to the silence [{a}, {b}) (peer {p:.1f}, firmware {f:.1f})"
+    return ""
 
 
 def test_after_a_short_real_time_silence_the_firmwares_next_command_steps_within_the_bound(tmp_path):
@@ -311,13 +335,24 @@ def test_after_a_short_real_time_silence_the_firmwares_next_command_steps_within
     and drops the answers it reads late, which says nothing about the firmware. Before, the command moved on meanwhile:
     8 steps of the reference (> 6.9 mrad on the silences checked; 11 mrad after 10 ms in the issue). Asserted on
     the silences during which the reference moved by more than 3 limiter steps (the arm was moving), at least two
-    of the five; no fault."""
+    of the five; no fault. Judged on a run in which neither end stalled (stall(): up to ATTEMPTS runs)."""
     dt = config()["global"]["dt"]
     bound = np.array(config()["common"]["safety"]["qd_max"]) * dt + QUANT
     amp, hz = 0.2, 1.25   # 1.57 rad/s, 12.3 rad/s^2: within the limits; 16-frame chunks (2/3 of a period)
-    _, log, text, _, sent = drive_realtime(tmp_path, bus(8), 2600, silences=SILENCES, chunk_every=200,
-                                                 amp=amp, freq_hz=hz, frames=16)
-    tel = telemetry(log)
+    stalled = []
+    for attempt in range(ATTEMPTS):
+        out = tmp_path / f"attempt{attempt}"
+        out.mkdir()
+        _, log, text, _, sent, timing = drive_realtime(out, bus(8), 2600, silences=SILENCES, chunk_every=200,
+                                                       amp=amp, freq_hz=hz, frames=16)
+        tel = telemetry(log)
+        why = stall(timing, tel, SILENCES)
+        if not why:
+            break
+        stalled.append(why)
+        print(f"attempt {attempt}: {why}: not an experiment, run again")
+    else:
+        pytest.skip(f"the machine stalled in each of {ATTEMPTS} runs: {stalled}")
     checked = 0
     for a, b in SILENCES:
         assert a - 1 in sent and any(k in sent for k in range(b, b + 10)), (a, b, "no answer around the silence")
