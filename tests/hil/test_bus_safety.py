@@ -236,66 +236,6 @@ def test_in_real_time_a_lost_sync_faults_the_firmware_within_its_watchdog(tmp_pa
     assert tel.mode[-1] == MODE_FAULT
 
 
-@pytest.mark.vm
-def test_over_real_vcan_a_robot_estop_faults_the_firmware_and_the_command_follows_the_arm(tmp_path, binaries):
-    """The e-stop reaction and the watchdogs once over real SocketCAN (vcan0 in the QEMU VM, taohil/vm.py): the
-    emulator and the firmware in lockstep, ESTOP_ROBOT active then released injected with can-utils' cansend
-    (encoded here by cantools); candump records the bus. The firmware raises ROBOT_ESTOP while it lasts, commands
-    where the arm is (to the bus's 1e-5 rad grid, twice) and sends ESTOP_FW active (the robot's reason echoed),
-    then inactive on the release. Then the robot dies (the emulator killed): after the lockstep's SYNC timeout the
-    firmware runs on its own clock, FEEDBACK_LOST 20 cycles after the last fresh feedback, and ROBOT_LINK once the
-    heartbeat is 300 cycles overdue: the last one came 0-100 cycles before the last feedback, so 181-281 cycles
-    after FEEDBACK_LOST (asserted with 3 cycles of slack for where the kill falls in a cycle); ESTOP_FW active
-    again, reason WATCHDOG."""
-    import os
-    import re
-
-    import taocan
-    from hil_helpers import CONFIG, FIRMWARE, ROOT, SIM
-    from taohil import vm as run_in_vm
-    from taohil.episode import DEFAULT_SCENE
-
-    reason = run_in_vm.availability()
-    if reason:
-        pytest.skip(f"QEMU vcan harness unavailable: {reason}")
-    tx = taocan.E2eTx()
-    frames = [tx.encode("ESTOP_ROBOT", {"ESTOP_ACTIVE": a, "ESTOP_REASON": a}) for a in (1, 0)]
-    on, off = (f"{fid:03X}##1{data.hex().upper()}" for fid, data in frames)
-    scene = os.path.relpath(DEFAULT_SCENE, ROOT)
-    fw = (f"tao_firmware --config {os.path.relpath(CONFIG, ROOT)} --can socketcan:vcan0 --lcm memq:// --no-sync-policy "
-          "--log $OUT/fw.lcmlog --telemetry-decimation 1 --sync-timeout-ms 5000 --feedback-timeout-ms 5000")
-    sim = (f"tao_sim --scene {scene} --seed 4 --can socketcan:vcan0 --mode lockstep --lcm memq:// "
-           "--lockstep-timeout-ms 10000 --quiet --cameras off")  # the VM has no Mesa (EGL)
-    # After the kill: wait for the firmware's ROBOT_LINK fault event (its stderr, unbuffered) up to 90 s rather
-    # than a fixed time: the emulated VM runs far slower than real time when the host is loaded (a fixed 8 s
-    # missed it once in a full test run).
-    cmd = (f"candump -L vcan0,001:7FF > $OUT/estop_fw.log & CD=$!; {fw} 2> $OUT/fw.err & FW=$!; sleep 1; {sim} & SIM=$!; "
-           f"sleep 6; cansend vcan0 {on}; sleep 4; cansend vcan0 {off}; sleep 3; kill -KILL $SIM; "
-           "for i in $(seq 360); do grep -q ROBOT_LINK $OUT/fw.err && break; sleep 0.25; done; sleep 1; "
-           "kill -TERM $FW; wait $FW; echo fw=$? > $OUT/fw.rc; kill $CD")
-    files = [FIRMWARE, SIM, CONFIG, os.path.join(ROOT, scene), os.path.join(ROOT, "urdf")]
-    rc = run_in_vm.run(files, cmd, str(tmp_path / "vm"), timeout_s=300)
-    console = open(tmp_path / "vm" / "console.log").read()[-3000:]
-    assert rc == 0, console
-    tel = telemetry(str(tmp_path / "vm" / "fw.lcmlog"))
-    stopped = np.flatnonzero((tel.faults & FAULT_ROBOT_ESTOP) != 0)
-    assert stopped.size > 10, ("the e-stop was seen", console)
-    assert np.all(np.diff(stopped) == 1), "raised on every cycle from the first frame to the release"
-    assert np.all(tel.mode[stopped[0]:] == MODE_FAULT)
-    assert np.max(np.abs(tel.q_cmd[stopped] - tel.q[stopped])) <= QUANT, "the command is where the arm is"
-    lost = np.flatnonzero(tel.faults & FAULT_FEEDBACK_LOST)
-    link = np.flatnonzero(tel.faults & FAULT_ROBOT_LINK)
-    fw_err = open(tmp_path / "vm" / "fw.err").read()[-2000:] if os.path.exists(tmp_path / "vm" / "fw.err") else ""
-    assert lost.size and link.size, ("the watchdogs after the robot died", fw_err, console)
-    assert 178 <= tel.cycle[link[0]] - tel.cycle[lost[0]] <= 283, (tel.cycle[lost[0]], tel.cycle[link[0]])
-    est = [re.search(r"001##\d([0-9A-F]{16})", ln) for ln in open(tmp_path / "vm" / "estop_fw.log")]
-    pairs = [(int(m.group(1)[6:8], 16), int(m.group(1)[8:10], 16)) for m in est if m]  # bytes 3, 4: ACTIVE, REASON
-    release = [i for i, (a, _) in enumerate(pairs) if a == 0]
-    assert len(release) == 1 and release[0] > 0, pairs
-    assert all(p == (1, 1) for p in pairs[:release[0]]), pairs          # the robot's e-stop, its reason echoed
-    assert pairs[release[0] + 1:] and all(p == (1, 2) for p in pairs[release[0] + 1:]), pairs   # WATCHDOG
-
-
 SILENCES = tuple((a, a + 7) for a in (900, 1250, 1600, 1950, 2300))   # 7 periods of bus silence each
 # A run is an experiment only if both ends kept their 1 kHz clocks where it matters: a stall of either (the Python
 # peer, the SCHED_OTHER firmware, or the VM under both) as long as the 3 periods between a 7-period silence and
@@ -305,16 +245,19 @@ SILENCES = tuple((a, a + 7) for a in (900, 1250, 1600, 1950, 2300))   # 7 period
 STALL_NEAR_MS = 2.5   # within SILENCE_EDGE periods of a silence
 STALL_ANY_MS = 8.0    # anywhere
 SILENCE_EDGE = 2
-ATTEMPTS = 4
+ATTEMPTS = 5
 
 
 def stall(timing, tel, silences):
     """What spoils a silence run: '' when neither end stalled too long, else what stalled where."""
     late, t0_us = timing["late_ms"], timing["t0_us"]
-    fw_late = tel.wake_late_ns / 1e6
     fw_period = np.floor((tel.t * 1e6 - t0_us) / 1000.0)  # the peer's period in which each firmware cycle woke
+    during = (fw_period >= 0) & (fw_period < len(late))    # the firmware's start-up and shutdown do not count
+    fw_late, fw_period = tel.wake_late_ns[during] / 1e6, fw_period[during]
     if late.max() >= STALL_ANY_MS or fw_late.max() >= STALL_ANY_MS:
-        return f"a stall of {max(late.max(), fw_late.max()):.1f} ms (peer {late.max():.1f}, firmware {fw_late.max():.1f})"
+        at = int(late.argmax()) if late.max() >= fw_late.max() else int(fw_period[fw_late.argmax()])
+        return (f"a stall of {max(late.max(), fw_late.max()):.1f} ms at period {at} (peer {late.max():.1f}, "
+                f"firmware {fw_late.max():.1f})")
     for a, b in silences:
         lo, hi = a - SILENCE_EDGE, b + SILENCE_EDGE
         p, f = late[lo:hi].max(), fw_late[(fw_period >= lo) & (fw_period < hi)].max(initial=0.0)
@@ -407,3 +350,65 @@ def test_the_watchdog_words_the_recorders_look_for_are_the_firmwares():
         defines = dict(re.findall(r'#define (IO_LOCKSTEP_\w+_TEXT) "([^"]+)"', f.read()))
     assert set(hil_log.LOCKSTEP_WATCHDOG_TEXTS) == {defines["IO_LOCKSTEP_CHUNK_TEXT"],
                                                     defines["IO_LOCKSTEP_FEEDBACK_TEXT"]}
+
+
+# Last in the file: after the QEMU VM exits, this machine stalls both ends of a real-time run for tens of ms for
+# a few seconds (measured: the silence test right after it stalled in its first two runs, every time).
+@pytest.mark.vm
+def test_over_real_vcan_a_robot_estop_faults_the_firmware_and_the_command_follows_the_arm(tmp_path, binaries):
+    """The e-stop reaction and the watchdogs once over real SocketCAN (vcan0 in the QEMU VM, taohil/vm.py): the
+    emulator and the firmware in lockstep, ESTOP_ROBOT active then released injected with can-utils' cansend
+    (encoded here by cantools); candump records the bus. The firmware raises ROBOT_ESTOP while it lasts, commands
+    where the arm is (to the bus's 1e-5 rad grid, twice) and sends ESTOP_FW active (the robot's reason echoed),
+    then inactive on the release. Then the robot dies (the emulator killed): after the lockstep's SYNC timeout the
+    firmware runs on its own clock, FEEDBACK_LOST 20 cycles after the last fresh feedback, and ROBOT_LINK once the
+    heartbeat is 300 cycles overdue: the last one came 0-100 cycles before the last feedback, so 181-281 cycles
+    after FEEDBACK_LOST (asserted with 3 cycles of slack for where the kill falls in a cycle); ESTOP_FW active
+    again, reason WATCHDOG."""
+    import os
+    import re
+
+    import taocan
+    from hil_helpers import CONFIG, FIRMWARE, ROOT, SIM
+    from taohil import vm as run_in_vm
+    from taohil.episode import DEFAULT_SCENE
+
+    reason = run_in_vm.availability()
+    if reason:
+        pytest.skip(f"QEMU vcan harness unavailable: {reason}")
+    tx = taocan.E2eTx()
+    frames = [tx.encode("ESTOP_ROBOT", {"ESTOP_ACTIVE": a, "ESTOP_REASON": a}) for a in (1, 0)]
+    on, off = (f"{fid:03X}##1{data.hex().upper()}" for fid, data in frames)
+    scene = os.path.relpath(DEFAULT_SCENE, ROOT)
+    fw = (f"tao_firmware --config {os.path.relpath(CONFIG, ROOT)} --can socketcan:vcan0 --lcm memq:// --no-sync-policy "
+          "--log $OUT/fw.lcmlog --telemetry-decimation 1 --sync-timeout-ms 5000 --feedback-timeout-ms 5000")
+    sim = (f"tao_sim --scene {scene} --seed 4 --can socketcan:vcan0 --mode lockstep --lcm memq:// "
+           "--lockstep-timeout-ms 10000 --quiet --cameras off")  # the VM has no Mesa (EGL)
+    # After the kill: wait for the firmware's ROBOT_LINK fault event (its stderr, unbuffered) up to 90 s rather
+    # than a fixed time: the emulated VM runs far slower than real time when the host is loaded (a fixed 8 s
+    # missed it once in a full test run).
+    cmd = (f"candump -L vcan0,001:7FF > $OUT/estop_fw.log & CD=$!; {fw} 2> $OUT/fw.err & FW=$!; sleep 1; {sim} & SIM=$!; "
+           f"sleep 6; cansend vcan0 {on}; sleep 4; cansend vcan0 {off}; sleep 3; kill -KILL $SIM; "
+           "for i in $(seq 360); do grep -q ROBOT_LINK $OUT/fw.err && break; sleep 0.25; done; sleep 1; "
+           "kill -TERM $FW; wait $FW; echo fw=$? > $OUT/fw.rc; kill $CD")
+    files = [FIRMWARE, SIM, CONFIG, os.path.join(ROOT, scene), os.path.join(ROOT, "urdf")]
+    rc = run_in_vm.run(files, cmd, str(tmp_path / "vm"), timeout_s=300)
+    console = open(tmp_path / "vm" / "console.log").read()[-3000:]
+    assert rc == 0, console
+    tel = telemetry(str(tmp_path / "vm" / "fw.lcmlog"))
+    stopped = np.flatnonzero((tel.faults & FAULT_ROBOT_ESTOP) != 0)
+    assert stopped.size > 10, ("the e-stop was seen", console)
+    assert np.all(np.diff(stopped) == 1), "raised on every cycle from the first frame to the release"
+    assert np.all(tel.mode[stopped[0]:] == MODE_FAULT)
+    assert np.max(np.abs(tel.q_cmd[stopped] - tel.q[stopped])) <= QUANT, "the command is where the arm is"
+    lost = np.flatnonzero(tel.faults & FAULT_FEEDBACK_LOST)
+    link = np.flatnonzero(tel.faults & FAULT_ROBOT_LINK)
+    fw_err = open(tmp_path / "vm" / "fw.err").read()[-2000:] if os.path.exists(tmp_path / "vm" / "fw.err") else ""
+    assert lost.size and link.size, ("the watchdogs after the robot died", fw_err, console)
+    assert 178 <= tel.cycle[link[0]] - tel.cycle[lost[0]] <= 283, (tel.cycle[lost[0]], tel.cycle[link[0]])
+    est = [re.search(r"001##\d([0-9A-F]{16})", ln) for ln in open(tmp_path / "vm" / "estop_fw.log")]
+    pairs = [(int(m.group(1)[6:8], 16), int(m.group(1)[8:10], 16)) for m in est if m]  # bytes 3, 4: ACTIVE, REASON
+    release = [i for i, (a, _) in enumerate(pairs) if a == 0]
+    assert len(release) == 1 and release[0] > 0, pairs
+    assert all(p == (1, 1) for p in pairs[:release[0]]), pairs          # the robot's e-stop, its reason echoed
+    assert pairs[release[0] + 1:] and all(p == (1, 2) for p in pairs[release[0] + 1:]), pairs   # WATCHDOG
