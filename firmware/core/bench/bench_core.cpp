@@ -28,22 +28,26 @@ double NowNs(clockid_t clk = CLOCK_MONOTONIC) {
   return static_cast<double>(ts.tv_sec) * 1e9 + static_cast<double>(ts.tv_nsec);
 }
 
-void Report(const char *what, std::vector<double> &ns, long allocs, int contact, int arms) {
+double Pct(std::vector<double> v, double q) {  // [us] of ns samples
+  if (v.empty()) return 0.0;
+  std::sort(v.begin(), v.end());
+  return v[static_cast<size_t>(q * static_cast<double>(v.size() - 1))] / 1000.0;
+}
+
+// Takes the samples by reference but leaves their order alone: ReportTail pairs them with their cycles after.
+void Report(const char *what, const std::vector<double> &ns, long allocs, int contact, int arms) {
   // On a shared machine the tail is preemption: also the p99.9 of the quietest of 10 consecutive blocks
   constexpr size_t kBlocks = 10;
   const size_t block = ns.size() / kBlocks;
   double quiet = 1e300;
-  for (size_t b = 0; b < kBlocks; ++b) {
-    std::vector<double> v(ns.begin() + static_cast<long>(b * block), ns.begin() + static_cast<long>((b + 1) * block));
-    std::sort(v.begin(), v.end());
-    quiet = std::min(quiet, v[static_cast<size_t>(0.999 * static_cast<double>(v.size() - 1))] / 1000.0);
-  }
-  std::sort(ns.begin(), ns.end());
-  auto pct = [&](double q) { return ns[static_cast<size_t>(q * static_cast<double>(ns.size() - 1))] / 1000.0; };
+  for (size_t b = 0; b < kBlocks; ++b)
+    quiet = std::min(quiet, Pct(std::vector<double>(ns.begin() + static_cast<long>(b * block),
+                                                    ns.begin() + static_cast<long>((b + 1) * block)),
+                                0.999));
   std::printf("%-34s cycles=%zu  p50=%.2f us  p99=%.2f us  p99.9=%.2f us  max=%.2f us  (per arm p99.9=%.2f us; "
               "quietest 1/10 block p99.9=%.2f us)  allocs=%ld  contact=%d%%\n",
-              what, ns.size(), pct(0.5), pct(0.99), pct(0.999), ns.back() / 1000.0, pct(0.999) / arms, quiet, allocs,
-              100 * contact / static_cast<int>(ns.size()));
+              what, ns.size(), Pct(ns, 0.5), Pct(ns, 0.99), Pct(ns, 0.999), Pct(ns, 1.0), Pct(ns, 0.999) / arms,
+              quiet, allocs, 100 * contact / static_cast<int>(ns.size()));
 }
 
 // A chunk whose targets move (0.03 rad sine per joint about home), so that its offer does a chunk's real work:
@@ -57,11 +61,6 @@ tao_core_chunk_t MovingChunk(int64_t seq, int64_t t_obs_us, const double wrench_
   return chunk;
 }
 
-double Pct(std::vector<double> v, double q) {  // [us] of ns samples
-  if (v.empty()) return 0.0;
-  std::sort(v.begin(), v.end());
-  return v[static_cast<size_t>(q * static_cast<double>(v.size() - 1))] / 1000.0;
-}
 
 // What the tail is made of, from the same run's thread CPU times: the cycles that took a chunk (a 5 Hz chunk is
 // 0.5 % of the cycles, so they alone could make the p99.9) against the others; and the machine's own share, from
@@ -247,12 +246,10 @@ void WorkByKind() {
   for (int b = 0; b < TAO_FAULT_COUNT; ++b)
     if (core.fault_count[b] && ((1u << b) & TAO_FAULTS_FATAL)) fatal |= 1u << b;
   if (fatal) std::printf("work by kind: the episode faulted (0x%x): figures below are not of every kind\n", fatal);
-  std::vector<double> ns = all;
-  std::sort(ns.begin(), ns.end());
-  auto pct = [&](double q) { return ns[static_cast<size_t>(q * static_cast<double>(ns.size() - 1))] / 1000.0; };
+  const std::vector<double> &ns = all;
   std::printf("work per cycle alone (fastest of %d tries, thread CPU), 1 arm, %zu cycles of every kind:  p50=%.2f us  "
               "p99=%.2f us  p99.9=%.2f us  max=%.2f us\n",
-              kRepeat, ns.size(), pct(0.5), pct(0.99), pct(0.999), ns.back() / 1000.0);
+              kRepeat, ns.size(), Pct(ns, 0.5), Pct(ns, 0.99), Pct(ns, 0.999), Pct(ns, 1.0));
   for (int i = 0; i < kKinds; ++i) {
     std::vector<double> &v = by[i];
     if (v.empty()) continue;
@@ -263,8 +260,8 @@ void WorkByKind() {
   std::printf("  stages alone, max: refproc offer (fit + transition) %.2f us, contact kinematics (J, FK, DLS) %.2f us, "
               "gate position branch incl. the C2 plan %.2f us\n",
               offer_max / 1000.0, kin_max / 1000.0, plan_max / 1000.0);
-  std::printf("  the worst cycle's own work %.2f us: <= 20 us per arm %s\n", ns.back() / 1000.0,
-              ns.back() <= 20000.0 ? "MET" : "NOT met");
+  std::printf("  the worst cycle's own work %.2f us: <= 20 us per arm %s\n", Pct(ns, 1.0),
+              Pct(ns, 1.0) <= 20.0 ? "MET" : "NOT met");
 }
 
 }  // namespace
