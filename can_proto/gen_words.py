@@ -139,7 +139,6 @@ def main() -> int:
         "",
         "typedef struct {",
         "  const char *name;",
-        "  uint32_t frame_id;",
         "  unsigned length;        /* [B] */",
         "  size_t struct_size;     /* sizeof the cantools struct */",
         "  int (*pack_words)(uint8_t *dst, const void *src, size_t size);",
@@ -164,9 +163,9 @@ def main() -> int:
     o += ["", "static const tao_can_words_oracle_t tao_can_words_oracle[] = {"]
     for cg in msgs:
         n = cg.snake_name
-        o.append('  {"%s", 0x%03Xu, %du, sizeof(struct %s_%s_t), tao_can_words_oracle_pw_%s, tao_can_words_oracle_pc_%s,'
-                 " tao_can_words_oracle_uw_%s, tao_can_words_oracle_uc_%s}," % (cg.message.name, cg.message.frame_id,
-                                                                               cg.message.length, db, n, n, n, n, n))
+        o.append('  {"%s", %du, sizeof(struct %s_%s_t), tao_can_words_oracle_pw_%s, tao_can_words_oracle_pc_%s,'
+                 " tao_can_words_oracle_uw_%s, tao_can_words_oracle_uc_%s}," % (cg.message.name, cg.message.length,
+                                                                               db, n, n, n, n, n))
     o += ["};", "#endif", ""]
     write_outputs(out_dir, {"tao_can_words.h": h, "tao_can_words_oracle.h": o})
     return 0
