@@ -27,15 +27,8 @@ import sys
 import numpy as np
 
 from . import episode, seeds
-from .demos import lockstep_watchdog_args
 from .env import commit_id
 from .evaluate import SETTINGS, TASKS, trial_args
-
-
-def expert_args(task: str, setting: str, seed: int) -> list[str]:
-    """The runner's command line of the expert on a trial's seed: the trial's, with the task's expert as the chunk
-    source (the runner's default for a task)."""
-    return ["--task", task, "--variant", setting, "--seed", str(seed), "--no-plots"] + lockstep_watchdog_args()
 
 
 def task_tool(task: str) -> str:
@@ -96,10 +89,8 @@ def compare(expert: dict, policy: dict, ik) -> dict:
 
 def run_seed(weights: str, backend: str, task: str, setting: str, seed: int, workdir: str, ik) -> dict:
     """Expert and policy on one seed (each its own episode in its own network namespace) -> outcomes + measures."""
-    runs = {}
-    for who, args in (("expert", expert_args(task, setting, seed)),
-                      ("policy", trial_args({"task": task, "setting": setting, "seed": seed, "weights": weights,
-                                             "backend": backend}))):
+    runs, p = {}, {"task": task, "setting": setting, "seed": seed, "weights": weights, "backend": backend}
+    for who, args in (("expert", trial_args(p, expert=True)), ("policy", trial_args(p))):
         d = os.path.join(workdir, f"{task}-{setting}-{seed}-{who}")
         s = episode.run_isolated(args, d)
         oc = s.get("outcome") or {}

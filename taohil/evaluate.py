@@ -130,14 +130,15 @@ def applicable(m: Method, task: str) -> bool:
     return task != "blind_box" or m.force_input
 
 
-def trial_args(p: dict) -> list[str]:
+def trial_args(p: dict, expert: bool = False) -> list[str]:
     """The episode runner's command line of one trial: the task's scene, setting and seed, the policy node on the
     weights, cameras on; lockstep with the demos' generous wall-clock watchdogs, so that a trial is a function of
-    its seed on a loaded machine."""
+    its seed on a loaded machine. expert: the same episode with the task's scripted expert as the chunk source
+    (the runner's default for a task; taohil.divergence), p's weights and backend unused."""
     from .demos import lockstep_watchdog_args
-    return ["--task", p["task"], "--variant", p["setting"], "--seed", str(p["seed"]),
-            "--policy", os.path.join(ROOT, p["weights"]),
-            "--backend", p["backend"], "--no-plots"] + lockstep_watchdog_args()
+    policy = [] if expert else ["--policy", os.path.join(ROOT, p["weights"]), "--backend", p["backend"]]
+    return (["--task", p["task"], "--variant", p["setting"], "--seed", str(p["seed"])] + policy +
+            ["--no-plots"] + lockstep_watchdog_args())
 
 
 def run_trial(p: dict, workdir: str, keep_logs: bool = False) -> dict:
