@@ -19,7 +19,6 @@ Per seed:
 from __future__ import annotations
 
 import argparse
-import hashlib
 import json
 import os
 import sys
@@ -28,7 +27,7 @@ import numpy as np
 
 from . import episode, seeds
 from .env import commit_id
-from .evaluate import SETTINGS, TASKS, trial_args
+from .evaluate import SETTINGS, TASKS, method, trial_args
 
 
 def task_tool(task: str) -> str:
@@ -130,6 +129,10 @@ def main(argv=None) -> int:
     ap.add_argument("--out", default="out/divergence", help="runs (logs kept) and divergence.md / .json")
     a = ap.parse_args(argv)
     commit = commit_id()  # before anything is written (a results folder inside the tree would dirty it)
+    try:
+        m = method(a.weights)  # a broken or missing weight file is refused before any episode runs
+    except (OSError, ValueError, KeyError) as e:
+        ap.error(f"--weights {a.weights}: {e!r}")
     rows = []
     for task in a.tasks:
         ik = ArmIK(chunk_t.ARM_RIGHT, task_tool(task))
@@ -139,10 +142,9 @@ def main(argv=None) -> int:
     os.makedirs(a.out, exist_ok=True)
     with open(os.path.join(a.out, "divergence.json"), "w") as f:
         json.dump(rows, f, indent=1)
-    with open(a.weights, "rb") as f:
-        sha = hashlib.sha256(f.read()).hexdigest()
     header = (f"- command: `tools/divergence.py {' '.join(sys.argv[1:] if argv is None else argv)}`\n"
-              f"- commit: `{commit}`\n- weights `{a.weights}` sha256 `{sha}`\n"
+              f"- commit: `{commit}`\n- weights `{a.weights}` ({m.name}, {m.fusion}, {m.control} control) "
+              f"sha256 `{m.sha256}`\n"
               "- measures: taohil/divergence.py's docstring; ground truth used to judge only\n")
     with open(os.path.join(a.out, "divergence.md"), "w") as f:
         f.write(table_md(rows, a.weights, header))

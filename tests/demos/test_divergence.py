@@ -54,3 +54,15 @@ def test_the_policys_figures_are_those_of_its_trajectory(pair):
     dist = 1e3 * np.linalg.norm(p["tcp"] - p["objects"][:, j] - point, axis=1)
     assert row["closest_mm"] == pytest.approx(dist.min()) and row["drift_mm"] <= dist.max() + 1e-9
     assert row["first_chunk_mm"] > 0.0  # a network is not the expert; 0 would mean the same chunk twice
+
+
+@pytest.mark.parametrize("content", [None, b"", b"TAOW" + bytes(60), b"not a weight file at all"])
+def test_a_missing_or_broken_weight_file_is_refused_before_any_episode_runs(tmp_path, capsys, content):
+    w = tmp_path / "x.taow"
+    if content is not None:
+        w.write_bytes(content)
+    out = tmp_path / "out"
+    with pytest.raises(SystemExit) as e:
+        dv.main(["--weights", str(w), "--trials", "1", "--out", str(out)])
+    assert e.value.code == 2 and "--weights" in capsys.readouterr().err
+    assert not out.exists()  # nothing ran
