@@ -27,7 +27,7 @@ import numpy as np
 
 from . import episode, seeds
 from .env import commit_id
-from .evaluate import SETTINGS, TASKS, method, trial_args
+from .evaluate import SETTINGS, TASKS, header, method, trial_args
 
 
 def task_tool(task: str) -> str:
@@ -99,10 +99,9 @@ def run_seed(weights: str, backend: str, task: str, setting: str, seed: int, wor
             "policy": runs["policy"]["code"], "policy_success": runs["policy"]["success"]} | m
 
 
-def table_md(rows: list[dict], weights: str, header: str = "") -> str:
+def table_md(rows: list[dict]) -> str:
     f = lambda v: "–" if v is None else f"{v:.0f}"  # noqa: E731
-    lines = [f"# Where `{os.path.basename(weights)}` parts from the expert\n", header,
-             "| task | setting | seed | expert | policy | first chunk [mm] | expert's target (offset [mm]) | "
+    lines = ["| task | setting | seed | expert | policy | first chunk [mm] | expert's target (offset [mm]) | "
              "closest [mm] (offset x, y, z) | largest horizontal distance expert / policy [mm] | "
              "task contact expert / policy |",
              "|---|---|---|---|---|---|---|---|---|---|"]
@@ -138,15 +137,14 @@ def main(argv=None) -> int:
         ik = ArmIK(chunk_t.ARM_RIGHT, task_tool(task))
         for seed in seeds.seeds(seeds.EVAL, a.trials, a.first_trial):
             rows.append(run_seed(a.weights, a.backend, task, a.setting, seed, os.path.abspath(a.out), ik))
-            print(table_md(rows[-1:], a.weights).splitlines()[-1], flush=True)
+            print(table_md(rows[-1:]).splitlines()[-1], flush=True)
     os.makedirs(a.out, exist_ok=True)
     with open(os.path.join(a.out, "divergence.json"), "w") as f:
         json.dump(rows, f, indent=1)
-    header = (f"- command: `tools/divergence.py {' '.join(sys.argv[1:] if argv is None else argv)}`\n"
-              f"- commit: `{commit}`\n- weights `{a.weights}` ({m.name}, {m.fusion}, {m.control} control) "
-              f"sha256 `{m.sha256}`\n"
-              "- measures: taohil/divergence.py's docstring; ground truth used to judge only\n")
+    command = f"tools/divergence.py {' '.join(sys.argv[1:] if argv is None else argv)}"
     with open(os.path.join(a.out, "divergence.md"), "w") as f:
-        f.write(table_md(rows, a.weights, header))
+        f.write(header(f"Where `{m.name}` parts from the expert", command, [m], commit=commit,
+                       extra=["- measures: taohil/divergence.py's docstring; ground truth used to judge only"]) +
+                table_md(rows))
     print(f"-> {os.path.join(a.out, 'divergence.md')}")
     return 0
